@@ -1,0 +1,30 @@
+# The two commands of the README. Both install whatever is missing on a fresh
+# machine: LIGGGHTS from Debian (apt-get) and the pinned Python packages in .venv.
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.requirements-installed
+
+.PHONY: run test deps liggghts clean
+
+run: deps liggghts
+	$(VENV)/bin/snakemake --cores 2
+
+test: deps liggghts
+	$(PY) -m pytest -q
+
+deps: $(STAMP)
+
+$(STAMP): requirements.txt
+	test -x $(PY) || python3 -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -r requirements.txt
+	touch $@
+
+liggghts:
+	@if ! command -v liggghts >/dev/null 2>&1 || ! command -v mpirun >/dev/null 2>&1; then \
+		echo "installing LIGGGHTS from Debian"; \
+		apt-get update -qq && apt-get install -y -qq --no-install-recommends liggghts openmpi-bin; \
+	fi
+
+clean:
+	rm -rf results .snakemake

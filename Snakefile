@@ -1,0 +1,22 @@
+# hetmill: one DAG from mill operating parameters to crushed PSDs.
+# Stages live in workflow/rules/*.smk; each appends its final outputs to
+# FINAL_TARGETS so `snakemake --cores 2` builds every scene of the config.
+from snakemake.utils import min_version
+
+min_version("9.0")
+
+
+configfile: "config/config.yaml"
+
+
+include: "workflow/rules/common.smk"
+
+
+rule all:
+    default_target: True
+    input:
+        FINAL_TARGETS,
+
+
+onerror:
+    print("hetmill: a job failed; its log is named above (results/logs/...).")

@@ -1,0 +1,1 @@
+"""hetmill: heterarchical stochastic model of crushing, segregation and mixing in rotary mills."""

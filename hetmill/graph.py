@@ -1,0 +1,85 @@
+"""The graph of cells the open-system mechanisms act on.
+
+Every stage that produces cells (validation lattices, the Voronoi tessellation
+of the mill's material points) hands the solver one `CellGraph`: cell volumes,
+centres and the shared faces between neighbouring cells. The space is 2-D
+(a unit depth into the page), so a "volume" is an area in m² per metre of depth
+and a face "length" is in m. Everything is SI.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class CellGraph:
+    """Cells i with volume V_i and faces (i, j) of length l_ij, normal n_ij.
+
+    edges[e] = (i, j) with i < j; edge_normals[e] is the unit normal pointing
+    from cell i into cell j. Boundary faces are not edges: no flux leaves the
+    domain. The CSR arrays (`neighbour_start`, `neighbour_edge`) list, for
+    each cell, the edges touching it, so kernels can loop over one cell's faces.
+    """
+
+    volumes: np.ndarray
+    centres: np.ndarray
+    edges: np.ndarray
+    edge_lengths: np.ndarray
+    edge_normals: np.ndarray
+    neighbour_start: np.ndarray = field(init=False)
+    neighbour_edge: np.ndarray = field(init=False)
+
+    def __post_init__(self):
+        set_ = lambda name, value: object.__setattr__(self, name, value)  # noqa: E731 (frozen)
+        set_("volumes", np.ascontiguousarray(self.volumes, dtype=np.float64))
+        set_("centres", np.ascontiguousarray(self.centres, dtype=np.float64).reshape(-1, 2))
+        set_("edges", np.ascontiguousarray(self.edges, dtype=np.int64).reshape(-1, 2))
+        set_("edge_lengths", np.ascontiguousarray(self.edge_lengths, dtype=np.float64))
+        set_("edge_normals", np.ascontiguousarray(self.edge_normals, dtype=np.float64).reshape(-1, 2))
+        self._validate()
+        n = self.n_cells
+        ends = self.edges.ravel()
+        order = np.argsort(ends, kind="stable")
+        counts = np.bincount(ends, minlength=n)
+        start = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum(counts, out=start[1:])
+        set_("neighbour_start", start)
+        set_("neighbour_edge", np.ascontiguousarray(order // 2, dtype=np.int64))
+
+    @property
+    def n_cells(self) -> int:
+        return int(self.volumes.shape[0])
+
+    @property
+    def n_edges(self) -> int:
+        return int(self.edges.shape[0])
+
+    def _validate(self):
+        n = self.volumes.shape[0]
+        if n == 0:
+            raise ValueError("CellGraph: the lattice is empty (no cells)")
+        if self.centres.shape[0] != n:
+            raise ValueError(f"CellGraph: {self.centres.shape[0]} centres for {n} volumes")
+        if not np.all(np.isfinite(self.volumes)) or np.any(self.volumes <= 0):
+            raise ValueError("CellGraph: every cell volume must be finite and positive")
+        e = self.edges.shape[0]
+        if self.edge_lengths.shape != (e,) or self.edge_normals.shape != (e, 2):
+            raise ValueError("CellGraph: edge_lengths and edge_normals must have one row per edge")
+        if e:
+            if self.edges.min() < 0 or self.edges.max() >= n:
+                raise ValueError("CellGraph: an edge names a cell that does not exist")
+            if np.any(self.edges[:, 0] >= self.edges[:, 1]):
+                raise ValueError("CellGraph: edges must be stored as (i, j) with i < j")
+            if np.any(self.edge_lengths <= 0) or not np.all(np.isfinite(self.edge_lengths)):
+                raise ValueError("CellGraph: every face length must be finite and positive")
+            norm = np.linalg.norm(self.edge_normals, axis=1)
+            if np.any(np.abs(norm - 1.0) > 1e-9):
+                raise ValueError("CellGraph: edge normals must be unit vectors")
+
+    @property
+    def centre_distances(self) -> np.ndarray:
+        """|x_j - x_i| per edge (d_ij of the pair scheme), in m."""
+        d = self.centres[self.edges[:, 1]] - self.centres[self.edges[:, 0]]
+        return np.linalg.norm(d, axis=1)
