@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 
 @dataclass(frozen=True)
@@ -83,3 +84,36 @@ class CellGraph:
         """|x_j - x_i| per edge (d_ij of the pair scheme), in m."""
         d = self.centres[self.edges[:, 1]] - self.centres[self.edges[:, 0]]
         return np.linalg.norm(d, axis=1)
+
+
+def edge_classes(graph: CellGraph) -> list[np.ndarray]:
+    """Partition the edges into matchings (no two edges of a class share a cell).
+
+    The pair scheme activates one class per step, so each cell swaps with at
+    most one neighbour per step; the swap probability is then divided by the
+    probability 1/C that an edge is active. Greedy colouring, edges taken in
+    order of decreasing degree sum, gives close to the Vizing bound Δ+1 on
+    Voronoi graphs and the optimal 4 classes on a square lattice.
+    """
+    n_cells = graph.n_cells
+    degree = np.diff(graph.neighbour_start)
+    edges = graph.edges
+    order = np.argsort(-(degree[edges[:, 0]] + degree[edges[:, 1]]), kind="stable")
+    colour = _greedy_colouring(edges, order, n_cells, int(degree.max(initial=0)))
+    return [np.ascontiguousarray(np.flatnonzero(colour == c)) for c in range(colour.max(initial=-1) + 1)]
+
+
+@njit(cache=True)
+def _greedy_colouring(edges, order, n_cells, max_degree):
+    n_colours = 2 * max_degree + 1  # greedy never needs more
+    used = np.zeros((n_cells, n_colours), dtype=np.bool_)
+    colour = np.empty(edges.shape[0], dtype=np.int64)
+    for e in order:
+        i, j = edges[e, 0], edges[e, 1]
+        c = 0
+        while used[i, c] or used[j, c]:
+            c += 1
+        colour[e] = c
+        used[i, c] = True
+        used[j, c] = True
+    return colour

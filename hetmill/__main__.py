@@ -1,0 +1,5 @@
+import sys
+
+from hetmill.cli import main
+
+sys.exit(main())

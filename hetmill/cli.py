@@ -1,0 +1,51 @@
+"""Command line: `python -m hetmill validate ...` (further verbs join as stages land)."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def _validate(args) -> int:
+    from hetmill.validation import ValidationConfig, run_validation, write_outputs
+
+    config = ValidationConfig(mechanism=args.mechanism, lattice=args.lattice, scheme=args.scheme, M=args.M,
+                              seed=args.seed, grad_pk=args.grad_pk, c0=args.c0, D=args.D,
+                              cells_per_side=args.cells_per_side, permute_partners=args.permute_partners)
+    result = run_validation(config, progress=not args.quiet)
+    write_outputs(config, result, args.out)
+    print(f"dt_s={result.dt_s:.4g} steps={result.n_steps} max_substeps={result.max_substeps} "
+          f"wall_s={result.wall_time_s:.2f} cell_steps_per_s={result.cell_steps_per_s:.3g} "
+          f"large_mass_drift={result.large_mass_drift:.3g}")
+    print(f"l1_error_mm={result.l1_error_mm:.6f}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m hetmill", description=__doc__)
+    verbs = parser.add_subparsers(dest="verb", required=True)
+    v = verbs.add_parser("validate", help="bidisperse segregation/mixing on a validation lattice (SPEC §3)")
+    v.add_argument("mechanism", choices=["segregation", "mixing"])
+    v.add_argument("--lattice", choices=["structured", "unstructured"], default="structured")
+    v.add_argument("--scheme", choices=["paper", "pair"], default="pair")
+    v.add_argument("--M", type=int, default=100, help="heterarchical cells per point")
+    v.add_argument("--seed", type=int, default=1)
+    v.add_argument("--grad-pk", type=float, default=1.0, help="kinetic-pressure gradient, N/m³ (+z)")
+    v.add_argument("--c0", type=float, default=1.0, help="segregation rate parameter c_o, 1/s")
+    v.add_argument("--D", type=float, default=0.01, help="diffusivity, m²/s")
+    v.add_argument("--cells-per-side", type=int, default=100,
+                   help="structured: cells per side; unstructured: sqrt of the number of points")
+    v.add_argument("--permute-partners", action="store_true",
+                   help="pair scheme: pair cells across an edge by a random permutation, not the same z")
+    v.add_argument("--out", required=True, help="output folder")
+    v.add_argument("--quiet", action="store_true", help="no progress line")
+    v.set_defaults(run=_validate)
+    return parser
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.run(args)
+    except ValueError as error:
+        print(f"hetmill {args.verb}: error: {error}", file=sys.stderr)
+        return 2

@@ -1,0 +1,517 @@
+"""Stochastic swap schemes that realise the segregation and mixing fluxes (SPEC §3).
+
+Both schemes move whole heterarchical cells between neighbouring points of a
+`CellGraph`: a swap exchanges the size of cell (i, z) with that of a cell of
+a neighbour j, together with every array the cell carries (crushing strength,
+impact factor, colour). The number of cells of each size is therefore
+conserved exactly by every step.
+
+"pair" (gradient-free). One class of an edge colouring (a matching) is active
+per step, so every cell meets at most one neighbour. Across an active edge
+(i, j), cell (i, z) is paired with cell (j, π(z)) (π the identity, as in
+stacked lattices, or a fresh random permutation) and the two swap with
+probability C·[⟨(û(s_iz) − û(s_jz'))·n⟩ l/V̄ + D l/(d V̄)]·Δt, C the number of
+classes (1/C is the probability that an edge is active). In expectation this
+is a two-point flux for all sizes at once: no histogram, no gradient.
+
+"paper" (Eq. 14–16). Every cell gets a frequency per face k,
+f_k = l_k/V_i [(1 − s̃/s) g·n_k − D (∇φ_b·n_k)/φ_b], the per-bin gradients
+coming from a log-spaced histogram (N_g = max(round √M, species) bins) and a
+least-squares fit over the Voronoi neighbours, interpolated to the cell's own
+size. One uniform draw picks face k with probability P_k = ⟨f_k⟩Δt (so
+Σ_k P_k ≤ 1), and the cell swaps with a uniformly drawn cell of that
+neighbour. Same-size partners are no-ops and are not compensated: applied
+from both sides of every face the no-ops cancel (Σ_b φ_b û_b = 0).
+Eq. 15 as printed divides by ρ*, which would make the rate φ_b times too small.
+
+Time step: both keep every swap probability at or below `p_max` (1/2) by
+local sub-stepping (an edge, or a point, whose bound exceeds p_max repeats its
+swap decision n times with Δt/n). The paper's volume-averaged Δt_m (Eq. 19) is
+`timestep="volume_average"`: probabilities are then clipped at one and the
+clipped fraction is reported.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit, prange
+
+from hetmill.graph import CellGraph, edge_classes
+from hetmill.mechanisms.segregation import point_size_statistics, segregation_drift
+from hetmill.rng import STREAM_PARTNER, STREAM_PERMUTATION, STREAM_SWAP, mix64, step_key, uniform
+
+SCHEMES = ("pair", "paper")
+
+
+@dataclass
+class SwapInputs:
+    """What the open-system mechanisms read at the points, SI.
+
+    grad_pk (N, 2) N/m³ and c0 (1/s) drive segregation (None: off);
+    diffusivity (N,) m²/s drives mixing (None: off). rho_b (N,) kg/m³.
+    """
+
+    rho_b: np.ndarray
+    grad_pk: np.ndarray | None = None
+    c0: float = 1.0
+    diffusivity: np.ndarray | None = None
+
+    def __post_init__(self):
+        self.rho_b = np.ascontiguousarray(self.rho_b, dtype=np.float64)
+        if self.grad_pk is not None:
+            self.grad_pk = np.ascontiguousarray(self.grad_pk, dtype=np.float64).reshape(-1, 2)
+            if not np.all(np.isfinite(self.grad_pk)):
+                raise ValueError("segregation: the kinetic-pressure gradient ∇p_k has non-finite values")
+            if not (np.isfinite(self.c0) and self.c0 > 0):
+                raise ValueError(f"segregation: c_o must be finite and positive (got {self.c0})")
+        if self.diffusivity is not None:
+            self.diffusivity = np.ascontiguousarray(self.diffusivity, dtype=np.float64)
+            if not np.all(np.isfinite(self.diffusivity)) or np.any(self.diffusivity < 0):
+                raise ValueError("mixing: the diffusivity D must be finite and non-negative")
+        if not np.all(np.isfinite(self.rho_b)) or np.any(self.rho_b <= 0):
+            raise ValueError("the bulk density ρ_b must be finite and positive at every point")
+
+    @property
+    def active(self) -> bool:
+        return self.grad_pk is not None or self.diffusivity is not None
+
+
+@dataclass
+class StepReport:
+    """What one call of `advance` did: sub-steps taken and probabilities clipped."""
+
+    max_substeps: int = 0
+    mean_substeps: float = 0.0
+    clipped_fraction: float = 0.0
+    swaps: int = 0
+
+
+def _check_state(sizes, carried, graph):
+    if sizes.ndim != 2 or sizes.shape[0] != graph.n_cells:
+        raise ValueError(f"state has shape {sizes.shape}; expected ({graph.n_cells}, M)")
+    if sizes.shape[1] < 1:
+        raise ValueError("M (cells per point) must be at least 1")
+    if carried.ndim != 3 or carried.shape[1:] != sizes.shape:
+        raise ValueError("carried arrays must have shape (K, N, M) matching the sizes")
+
+
+# --------------------------------------------------------------------------- pair
+
+
+@njit(parallel=True, cache=True)
+def _pair_swap_class(sizes, carried, edges, class_edges, seg_coeff, mix_prob, substeps,
+                     swap_key, permutation_key, permute):
+    """Swap decisions on the edges of one matching; returns the number of swaps."""
+    n_cells = sizes.shape[1]
+    n_carried = carried.shape[0]
+    swaps = np.zeros(class_edges.shape[0], dtype=np.int64)
+    for c in prange(class_edges.shape[0]):
+        e = class_edges[c]
+        a = seg_coeff[e]
+        b = mix_prob[e]
+        if a == 0.0 and b == 0.0:
+            continue
+        i = edges[e, 0]
+        j = edges[e, 1]
+        partner = np.arange(n_cells)
+        for r in range(substeps[e]):
+            sub_key = mix64(swap_key + np.uint64(r))
+            if permute:  # Fisher–Yates, keyed by (edge, sub-step)
+                perm_key = mix64(permutation_key + np.uint64(r))
+                for z in range(n_cells - 1, 0, -1):
+                    k = int(uniform(perm_key, e * n_cells + z) * (z + 1))
+                    partner[z], partner[k] = partner[k], partner[z]
+            for z in range(n_cells):
+                zp = partner[z]
+                si = sizes[i, z]
+                sj = sizes[j, zp]
+                p = b
+                if a != 0.0:
+                    drift = a * (1.0 / sj - 1.0 / si)
+                    if drift > 0.0:
+                        p += drift
+                if uniform(sub_key, e * n_cells + z) < p:
+                    sizes[i, z] = sj
+                    sizes[j, zp] = si
+                    for k in range(n_carried):
+                        tmp = carried[k, i, z]
+                        carried[k, i, z] = carried[k, j, zp]
+                        carried[k, j, zp] = tmp
+                    swaps[c] += 1
+    return swaps.sum()
+
+
+@dataclass
+class PairScheme:
+    """The gradient-free pair-swap scheme on a graph (see the module docstring)."""
+
+    graph: CellGraph
+    seed: int
+    permute: bool = False
+    p_max: float = 0.5
+    classes: list = field(init=False)
+
+    def __post_init__(self):
+        self.classes = edge_classes(self.graph)
+        g = self.graph
+        self._edge_i = g.edges[:, 0]
+        self._edge_j = g.edges[:, 1]
+        mean_volume = 0.5 * (g.volumes[self._edge_i] + g.volumes[self._edge_j])
+        self._l_over_v = g.edge_lengths / mean_volume
+        self._l_over_dv = self._l_over_v / g.centre_distances
+
+    def active_class(self, step: int) -> int:
+        """Each cycle of C steps visits every class once, in an order drawn from
+        (seed, cycle): a fixed order would leave a phase-locked stripe pattern."""
+        n_classes = len(self.classes)
+        cycle, phase = divmod(step, n_classes)
+        order = np.random.default_rng([self.seed, cycle, 11]).permutation(n_classes)
+        return int(order[phase])
+
+    def edge_rates(self, sizes: np.ndarray, inputs: SwapInputs):
+        """Per edge, per unit time and already divided by the activation
+        probability 1/C: the segregation coefficient a (swap probability
+        ⟨a (1/s_j − 1/s_i)⟩ per unit Δt), the mixing probability rate b, and
+        a bound on the total rate for any pair at this edge."""
+        n_classes = len(self.classes)
+        harmonic, _, smallest, largest = point_size_statistics(sizes)
+        i, j = self._edge_i, self._edge_j
+        seg = np.zeros(self.graph.n_edges)
+        mix = np.zeros(self.graph.n_edges)
+        if inputs.grad_pk is not None:
+            drift = segregation_drift(inputs.grad_pk, inputs.rho_b, inputs.c0)
+            face_drift = 0.5 * (drift[i] + drift[j])
+            face_harmonic = 2.0 / (1.0 / harmonic[i] + 1.0 / harmonic[j])  # s̃ of the union of both points
+            normal_drift = np.einsum("ek,ek->e", face_drift, self.graph.edge_normals)
+            seg = n_classes * self._l_over_v * face_harmonic * normal_drift
+        if inputs.diffusivity is not None:
+            face_d = 0.5 * (inputs.diffusivity[i] + inputs.diffusivity[j])
+            mix = n_classes * face_d * self._l_over_dv
+        inverse_span = 1.0 / np.minimum(smallest[i], smallest[j]) - 1.0 / np.maximum(largest[i], largest[j])
+        bound = np.abs(seg) * inverse_span + mix
+        return seg, mix, bound
+
+    def stable_dt(self, sizes: np.ndarray, inputs: SwapInputs, quantile: float = 1.0) -> float:
+        """Largest Δt with every (quantile of the) edge bound at p_max: no sub-steps."""
+        _, _, bound = self.edge_rates(sizes, inputs)
+        positive = bound[bound > 0]
+        if positive.size == 0:
+            return np.inf
+        return self.p_max / np.quantile(positive, quantile)
+
+    def advance(self, sizes, carried, dt: float, inputs: SwapInputs, step: int) -> StepReport:
+        _check_state(sizes, carried, self.graph)
+        if not inputs.active or self.graph.n_edges == 0:
+            return StepReport()
+        seg, mix, bound = self.edge_rates(sizes, inputs)
+        substeps = np.maximum(1, np.ceil(bound * dt / self.p_max)).astype(np.int64)
+        seg_coeff = np.ascontiguousarray(seg * dt / substeps)
+        mix_prob = np.ascontiguousarray(mix * dt / substeps)
+        active = self.classes[self.active_class(step)]
+        swaps = _pair_swap_class(sizes, carried, self.graph.edges, active, seg_coeff, mix_prob, substeps,
+                                 step_key(self.seed, step, STREAM_SWAP),
+                                 step_key(self.seed, step, STREAM_PERMUTATION), self.permute)
+        return StepReport(int(substeps[active].max(initial=1)), float(substeps[active].mean()) if len(active) else 0.0,
+                          0.0, int(swaps))
+
+
+# -------------------------------------------------------------------------- paper
+
+
+@njit(parallel=True, cache=True)
+def _histogram(bin_of_cell, n_bins):
+    n_points, n_cells = bin_of_cell.shape
+    phi = np.zeros((n_points, n_bins))
+    for i in prange(n_points):
+        for z in range(n_cells):
+            phi[i, bin_of_cell[i, z]] += 1.0
+        for b in range(n_bins):
+            phi[i, b] /= n_cells
+    return phi
+
+
+@njit(parallel=True, cache=True)
+def _least_squares_gradients(phi, neighbour_start, neighbour_other, neighbour_offset, gradient_operator):
+    """∇φ_b at every point from a weighted least-squares fit over its neighbours.
+
+    gradient_operator[i] is the precomputed (Σ w d dᵀ)⁻¹ of point i."""
+    n_points, n_bins = phi.shape
+    grad = np.zeros((n_points, n_bins, 2))
+    for i in prange(n_points):
+        for b in range(n_bins):
+            rx = 0.0
+            ry = 0.0
+            for k in range(neighbour_start[i], neighbour_start[i + 1]):
+                j = neighbour_other[k]
+                dphi = phi[j, b] - phi[i, b]
+                rx += neighbour_offset[k, 0] * dphi
+                ry += neighbour_offset[k, 1] * dphi
+            grad[i, b, 0] = gradient_operator[i, 0, 0] * rx + gradient_operator[i, 0, 1] * ry
+            grad[i, b, 1] = gradient_operator[i, 1, 0] * rx + gradient_operator[i, 1, 1] * ry
+    return grad
+
+
+@njit(cache=True)
+def _cell_face_rates(s, bin_position, n_bins, i, harmonic, drift, diffusivity, phi, grad,
+                     neighbour_start, neighbour_normal, neighbour_l_over_v, rates):
+    """rates[k] = ⟨f_k⟩ for a cell of size s at point i (Eq. 15 without the 1/ρ*).
+
+    bin_position is the cell's continuous coordinate on the bin centres
+    (integer for a labelled or exact-centre cell): gradients and fractions are
+    interpolated linearly between the two nearest bins (paper §2.4)."""
+    total = 0.0
+    gx = 0.0
+    gy = 0.0
+    if diffusivity[i] > 0.0 and n_bins > 1:
+        b0 = int(np.floor(bin_position))
+        if b0 < 0:
+            b0 = 0
+        if b0 > n_bins - 2:
+            b0 = n_bins - 2
+        w = bin_position - b0
+        w = min(1.0, max(0.0, w))
+        fraction = (1.0 - w) * phi[i, b0] + w * phi[i, b0 + 1]
+        if fraction > 0.0:
+            gx = -diffusivity[i] * ((1.0 - w) * grad[i, b0, 0] + w * grad[i, b0 + 1, 0]) / fraction
+            gy = -diffusivity[i] * ((1.0 - w) * grad[i, b0, 1] + w * grad[i, b0 + 1, 1]) / fraction
+    factor = 1.0 - harmonic[i] / s
+    vx = factor * drift[i, 0] + gx
+    vy = factor * drift[i, 1] + gy
+    for k in range(neighbour_start[i], neighbour_start[i + 1]):
+        f = (vx * neighbour_normal[k, 0] + vy * neighbour_normal[k, 1]) * neighbour_l_over_v[k]
+        f = max(f, 0.0)  # Macaulay bracket: the other side sends the opposite flux
+        rates[k - neighbour_start[i]] = f
+        total += f
+    return total
+
+
+@njit(parallel=True, cache=True)
+def _paper_choose(sizes, bin_position, n_bins, harmonic, drift, diffusivity, phi, grad,
+                  neighbour_start, neighbour_normal, neighbour_l_over_v, dt, p_max, clip,
+                  substep, point_substeps, choice, key):
+    """Each cell picks at most one face with one uniform draw (P_k = ⟨f_k⟩Δt/n_i).
+
+    point_substeps[i] < 0 on the first sub-step asks for it to be computed
+    from the cells' largest Σ_k P_k. Returns the number of clipped cells."""
+    n_points, n_cells = sizes.shape
+    max_degree = 0
+    for i in range(n_points):
+        max_degree = max(max_degree, neighbour_start[i + 1] - neighbour_start[i])
+    clipped = np.zeros(n_points, dtype=np.int64)
+    for i in prange(n_points):
+        rates = np.empty(max_degree)
+        if point_substeps[i] < 0:
+            worst = 0.0
+            for z in range(n_cells):
+                total = _cell_face_rates(sizes[i, z], bin_position[i, z], n_bins, i, harmonic, drift, diffusivity,
+                                         phi, grad, neighbour_start, neighbour_normal, neighbour_l_over_v, rates)
+                worst = max(worst, total * dt)
+            point_substeps[i] = 1 if clip else max(1, int(np.ceil(worst / p_max)))
+        for z in range(n_cells):
+            choice[i, z] = -1
+        if substep >= point_substeps[i]:
+            continue
+        sub_dt = dt / point_substeps[i]
+        for z in range(n_cells):
+            total = _cell_face_rates(sizes[i, z], bin_position[i, z], n_bins, i, harmonic, drift, diffusivity,
+                                     phi, grad, neighbour_start, neighbour_normal, neighbour_l_over_v, rates)
+            scale = sub_dt
+            if total * sub_dt > 1.0:  # only reachable with the volume-averaged Δt_m
+                scale = 1.0 / total
+                clipped[i] += 1
+            u = uniform(key, i * n_cells + z)
+            cumulative = 0.0
+            for k in range(neighbour_start[i + 1] - neighbour_start[i]):
+                cumulative += rates[k] * scale
+                if u < cumulative:
+                    choice[i, z] = k
+                    break
+    return clipped.sum()
+
+
+@njit(parallel=True, cache=True)
+def _paper_apply_class(sizes, carried, edges, class_edges, local_index, choice, key):
+    """Carry out the chosen swaps on the edges of one matching (race-free)."""
+    n_cells = sizes.shape[1]
+    n_carried = carried.shape[0]
+    swaps = np.zeros(class_edges.shape[0], dtype=np.int64)
+    for c in prange(class_edges.shape[0]):
+        e = class_edges[c]
+        for side in range(2):
+            here = edges[e, side]
+            there = edges[e, 1 - side]
+            k_here = local_index[e, side]
+            for z in range(n_cells):
+                if choice[here, z] != k_here:
+                    continue
+                zp = int(uniform(key, (2 * e + side) * n_cells + z) * n_cells)
+                tmp = sizes[here, z]
+                sizes[here, z] = sizes[there, zp]
+                sizes[there, zp] = tmp
+                for k in range(n_carried):
+                    tmp = carried[k, here, z]
+                    carried[k, here, z] = carried[k, there, zp]
+                    carried[k, there, zp] = tmp
+                swaps[c] += 1
+    return swaps.sum()
+
+
+@dataclass
+class PaperScheme:
+    """The paper's histogram–gradient swap scheme (see the module docstring).
+
+    size_range: (s_lo, s_hi) of the log-spaced bins, m. labels: optional (N, M)
+    integer array; when given, cells are binned by label (the colours of the
+    mixing drum), not by size. timestep: "local" (Δt_c from max Σ_k P_k = p_max
+    with local sub-steps) or "volume_average" (Eq. 19's Δt_m, probabilities
+    clipped at one)."""
+
+    graph: CellGraph
+    seed: int
+    n_bins: int
+    size_range: tuple
+    p_max: float = 0.5
+    timestep: str = "local"
+    classes: list = field(init=False)
+
+    def __post_init__(self):
+        if self.timestep not in ("local", "volume_average"):
+            raise ValueError(f"timestep must be 'local' or 'volume_average' (got {self.timestep!r})")
+        if self.n_bins < 1:
+            raise ValueError("the histogram needs at least one bin")
+        lo, hi = self.size_range
+        if not (0 < lo <= hi):
+            raise ValueError(f"size_range must satisfy 0 < s_lo <= s_hi (got {self.size_range})")
+        g = self.graph
+        self.classes = edge_classes(g)
+        # Neighbour lists in CSR order: the other cell, the offset to it, the
+        # outward normal and l/V_i of each face of point i.
+        order_edges = g.neighbour_edge
+        owner = np.repeat(np.arange(g.n_cells), np.diff(g.neighbour_start))
+        first = g.edges[order_edges, 0]
+        is_first = first == owner
+        other = np.where(is_first, g.edges[order_edges, 1], first)
+        sign = np.where(is_first, 1.0, -1.0)
+        self._neighbour_other = np.ascontiguousarray(other)
+        self._neighbour_normal = np.ascontiguousarray(g.edge_normals[order_edges] * sign[:, None])
+        self._neighbour_l_over_v = np.ascontiguousarray(g.edge_lengths[order_edges] / g.volumes[owner])
+        offset = g.centres[other] - g.centres[owner]
+        self._neighbour_offset = np.ascontiguousarray(offset / np.sum(offset ** 2, axis=1)[:, None])  # w = 1/d²
+        moment = np.zeros((g.n_cells, 2, 2))
+        np.add.at(moment, owner, offset[:, :, None] * offset[:, None, :] / np.sum(offset ** 2, axis=1)[:, None, None])
+        singular = np.abs(np.linalg.det(moment)) < 1e-12 * np.max(np.abs(moment), axis=(1, 2)) ** 2
+        moment[singular] += np.eye(2) * 1e-30 + np.eye(2) * np.max(np.abs(moment)) * 1e-9
+        self._gradient_operator = np.ascontiguousarray(np.linalg.inv(moment))
+        # Index of each edge in the neighbour list of its two cells.
+        local = np.arange(len(order_edges)) - g.neighbour_start[owner]
+        self._local_index = np.zeros((g.n_edges, 2), dtype=np.int64)
+        self._local_index[order_edges, np.where(is_first, 0, 1)] = local
+        self._log_lo = np.log(lo)
+        self._log_width = (np.log(hi) - np.log(lo)) / self.n_bins if hi > lo else 1.0
+
+    def bin_positions(self, sizes, labels=None):
+        """Bin index of every cell and its continuous position on the bin centres."""
+        if labels is not None:
+            bins = np.ascontiguousarray(labels, dtype=np.int64)
+            if bins.min() < 0 or bins.max() >= self.n_bins:
+                raise ValueError(f"labels must lie in 0..{self.n_bins - 1}")
+            return bins, bins.astype(np.float64)
+        position = (np.log(sizes) - self._log_lo) / self._log_width - 0.5
+        bins = np.clip(np.floor(position + 0.5), 0, self.n_bins - 1).astype(np.int64)
+        return bins, np.ascontiguousarray(position)
+
+    def point_fields(self, sizes, inputs: SwapInputs, labels=None):
+        """Everything the per-cell rates read: s̃, drift g, D, φ_b and ∇φ_b."""
+        n = self.graph.n_cells
+        harmonic, _, _, _ = point_size_statistics(sizes)
+        drift = (segregation_drift(inputs.grad_pk, inputs.rho_b, inputs.c0) if inputs.grad_pk is not None
+                 else np.zeros((n, 2)))
+        bins, position = self.bin_positions(sizes, labels)
+        if inputs.diffusivity is not None:
+            diffusivity = inputs.diffusivity
+            phi = _histogram(bins, self.n_bins)
+            grad = _least_squares_gradients(phi, self.graph.neighbour_start, self._neighbour_other,
+                                            self._neighbour_offset, self._gradient_operator)
+        else:  # no mixing: no histogram, no gradient work
+            diffusivity = np.zeros(n)
+            phi = np.zeros((n, 1))
+            grad = np.zeros((n, 1, 2))
+        return harmonic, np.ascontiguousarray(drift), np.ascontiguousarray(diffusivity), phi, grad, position
+
+    def critical_dt(self, sizes, inputs: SwapInputs, labels=None) -> np.ndarray:
+        """Δt_c of every point: the Δt at which its largest Σ_k P_k is p_max."""
+        harmonic, drift, diffusivity, phi, grad, position = self.point_fields(sizes, inputs, labels)
+        rate = self._max_rates(sizes, harmonic, drift, diffusivity, phi, grad, position)
+        with np.errstate(divide="ignore"):
+            return np.where(rate > 0, self.p_max / rate, np.inf)
+
+    def _max_rates(self, sizes, harmonic, drift, diffusivity, phi, grad, position):
+        return _max_total_rates(sizes, position, phi.shape[1], harmonic, drift, diffusivity, phi, grad,
+                                self.graph.neighbour_start, self._neighbour_normal, self._neighbour_l_over_v)
+
+    def stable_dt(self, sizes, inputs: SwapInputs, labels=None) -> float:
+        """Δt for the whole graph: min of Δt_c ("local") or its volume average (Eq. 19)."""
+        dt_c = self.critical_dt(sizes, inputs, labels)
+        finite = np.isfinite(dt_c)
+        if not finite.any():
+            return np.inf
+        if self.timestep == "local":
+            return float(dt_c[finite].min())
+        v = self.graph.volumes[finite]
+        return float(np.sum(dt_c[finite] * v) / np.sum(v))
+
+    def advance(self, sizes, carried, dt: float, inputs: SwapInputs, step: int, labels=None) -> StepReport:
+        _check_state(sizes, carried, self.graph)
+        if not inputs.active or self.graph.n_edges == 0:
+            return StepReport()
+        harmonic, drift, diffusivity, phi, grad, position = self.point_fields(sizes, inputs, labels)
+        n_points, n_cells = sizes.shape
+        substeps = np.full(n_points, -1, dtype=np.int64)
+        choice = np.empty((n_points, n_cells), dtype=np.int64)
+        clip = self.timestep == "volume_average"
+        swaps = 0
+        clipped = 0
+        substep = 0
+        while True:
+            clipped += _paper_choose(sizes, position, phi.shape[1], harmonic, drift, diffusivity, phi, grad,
+                                     self.graph.neighbour_start, self._neighbour_normal, self._neighbour_l_over_v,
+                                     dt, self.p_max, clip, substep, substeps, choice,
+                                     step_key(self.seed, step * 65536 + substep, STREAM_SWAP))
+            partner_key = step_key(self.seed, step * 65536 + substep, STREAM_PARTNER)
+            for active in self.classes:
+                swaps += _paper_apply_class(sizes, carried, self.graph.edges, active, self._local_index,
+                                            choice, partner_key)
+            substep += 1
+            if substep >= substeps.max():
+                break
+            # cells moved: later sub-steps must see the bins of the cells now in each slot
+            _, position = self.bin_positions(sizes, labels)
+        return StepReport(int(substeps.max()), float(substeps.mean()), clipped / sizes.size, int(swaps))
+
+
+@njit(parallel=True, cache=True)
+def _max_total_rates(sizes, bin_position, n_bins, harmonic, drift, diffusivity, phi, grad,
+                     neighbour_start, neighbour_normal, neighbour_l_over_v):
+    n_points, n_cells = sizes.shape
+    max_degree = 0
+    for i in range(n_points):
+        max_degree = max(max_degree, neighbour_start[i + 1] - neighbour_start[i])
+    worst = np.zeros(n_points)
+    for i in prange(n_points):
+        rates = np.empty(max_degree)
+        for z in range(n_cells):
+            total = _cell_face_rates(sizes[i, z], bin_position[i, z], n_bins, i, harmonic, drift, diffusivity,
+                                     phi, grad, neighbour_start, neighbour_normal, neighbour_l_over_v, rates)
+            worst[i] = max(worst[i], total)
+    return worst
+
+
+def make_scheme(name: str, graph: CellGraph, seed: int, M: int, size_range, n_species: int = 0, **options):
+    """The swap scheme `name` ("pair" or "paper") for states of M cells per point."""
+    if name == "pair":
+        return PairScheme(graph, seed, **options)
+    if name == "paper":
+        n_bins = max(int(round(np.sqrt(M))), n_species, 1)
+        return PaperScheme(graph, seed, n_bins, tuple(size_range), **options)
+    raise ValueError(f"unknown scheme {name!r}; choose one of {SCHEMES}")

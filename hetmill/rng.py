@@ -1,0 +1,48 @@
+"""Counter-based random numbers for the Numba kernels.
+
+A draw is a pure function of (seed, step, stream, index): no generator state
+is carried between threads, so results do not depend on the thread count or
+on the order in which prange hands out iterations. The mixer is SplitMix64's
+finaliser, which passes BigCrush as a counter-based generator.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_M1 = np.uint64(0xBF58476D1CE4E5B9)
+_M2 = np.uint64(0x94D049BB133111EB)
+_TO_UNIT = 1.0 / 9007199254740992.0  # 2**-53
+
+# Streams keep the draws of different decisions independent at the same step.
+STREAM_SWAP = 1
+STREAM_PARTNER = 2
+STREAM_PERMUTATION = 3
+STREAM_CRUSH = 4
+STREAM_INIT = 5
+
+
+@njit(inline="always", cache=True)
+def mix64(x):
+    x = (x ^ (x >> np.uint64(30))) * _M1
+    x = (x ^ (x >> np.uint64(27))) * _M2
+    return x ^ (x >> np.uint64(31))
+
+
+@njit(cache=True)
+def _step_key(seed, step, stream):
+    k = mix64(np.uint64(seed) * _GOLDEN + np.uint64(stream))
+    return mix64(k + np.uint64(step) * _GOLDEN)
+
+
+def step_key(seed: int, step: int, stream: int) -> np.uint64:
+    """The key of one (seed, step, stream): hash it once per step, not per draw.
+    Returned as np.uint64 so Numba does not retype it as a (too small) int64."""
+    return np.uint64(_step_key(seed, step, stream))
+
+
+@njit(inline="always", cache=True)
+def uniform(key, index):
+    """U[0, 1) for draw number `index` under `key`."""
+    return float(mix64(key + (np.uint64(index) + np.uint64(1)) * _GOLDEN) >> np.uint64(11)) * _TO_UNIT
