@@ -10,12 +10,19 @@ configfile: "config/config.yaml"
 
 
 include: "workflow/rules/common.smk"
+include: "workflow/rules/validation.smk"
 
 
 rule all:
     default_target: True
     input:
         FINAL_TARGETS,
+
+
+rule paper:
+    input:
+        FINAL_TARGETS,
+        PAPER_TARGETS,
 
 
 onerror:

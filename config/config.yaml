@@ -5,5 +5,6 @@ validation:
   mechanisms: [segregation, mixing]
   lattices: [structured, unstructured]
   schemes: [pair, paper]
-  M: [1, 10, 100, 1000]
+  M: [1, 10, 100]
+  paper_M: [1000]
   seeds: [1]

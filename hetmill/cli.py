@@ -20,6 +20,19 @@ def _validate(args) -> int:
     return 0
 
 
+def _validation_summary(args) -> int:
+    import pandas as pd
+
+    from hetmill.plots import error_against_M_plot
+
+    table = pd.concat([pd.read_csv(path) for path in args.errors], ignore_index=True)
+    table = table.sort_values(["mechanism", "lattice", "scheme", "M", "seed"])
+    table.to_csv(args.table, index=False)
+    error_against_M_plot(args.table, args.plot)
+    print(table.to_string(index=False))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m hetmill", description=__doc__)
     verbs = parser.add_subparsers(dest="verb", required=True)
@@ -39,6 +52,11 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--out", required=True, help="output folder")
     v.add_argument("--quiet", action="store_true", help="no progress line")
     v.set_defaults(run=_validate)
+    summary = verbs.add_parser("validation-summary", help="collect validation error rows into one table and plot")
+    summary.add_argument("errors", nargs="+", help="error.csv files of validation runs")
+    summary.add_argument("--table", required=True)
+    summary.add_argument("--plot", required=True)
+    summary.set_defaults(run=_validation_summary)
     return parser
 
 

@@ -330,30 +330,33 @@ def _paper_choose(sizes, bin_position, n_bins, harmonic, drift, diffusivity, phi
     return clipped.sum()
 
 
-@njit(parallel=True, cache=True)
-def _paper_apply_class(sizes, carried, edges, class_edges, local_index, choice, key):
-    """Carry out the chosen swaps on the edges of one matching (race-free)."""
+@njit(cache=True)
+def _paper_apply(sizes, carried, edges, class_start, class_edges, local_index, choice, key):
+    """Carry out the chosen swaps, one matching after another. Serial: the
+    work is a scan of 2M slots per edge, and one parallel region per matching
+    cost more in barriers than it saved (measured on the 24 × 24 lattice)."""
     n_cells = sizes.shape[1]
     n_carried = carried.shape[0]
     swaps = np.zeros(class_edges.shape[0], dtype=np.int64)
-    for c in prange(class_edges.shape[0]):
-        e = class_edges[c]
-        for side in range(2):
-            here = edges[e, side]
-            there = edges[e, 1 - side]
-            k_here = local_index[e, side]
-            for z in range(n_cells):
-                if choice[here, z] != k_here:
-                    continue
-                zp = int(uniform(key, (2 * e + side) * n_cells + z) * n_cells)
-                tmp = sizes[here, z]
-                sizes[here, z] = sizes[there, zp]
-                sizes[there, zp] = tmp
-                for k in range(n_carried):
-                    tmp = carried[k, here, z]
-                    carried[k, here, z] = carried[k, there, zp]
-                    carried[k, there, zp] = tmp
-                swaps[c] += 1
+    for colour in range(class_start.shape[0] - 1):
+        for c in range(class_start[colour], class_start[colour + 1]):
+            e = class_edges[c]
+            for side in range(2):
+                here = edges[e, side]
+                there = edges[e, 1 - side]
+                k_here = local_index[e, side]
+                for z in range(n_cells):
+                    if choice[here, z] != k_here:
+                        continue
+                    zp = int(uniform(key, (2 * e + side) * n_cells + z) * n_cells)
+                    tmp = sizes[here, z]
+                    sizes[here, z] = sizes[there, zp]
+                    sizes[there, zp] = tmp
+                    for k in range(n_carried):
+                        tmp = carried[k, here, z]
+                        carried[k, here, z] = carried[k, there, zp]
+                        carried[k, there, zp] = tmp
+                    swaps[c] += 1
     return swaps.sum()
 
 
@@ -385,6 +388,8 @@ class PaperScheme:
             raise ValueError(f"size_range must satisfy 0 < s_lo <= s_hi (got {self.size_range})")
         g = self.graph
         self.classes = edge_classes(g)
+        self._class_edges = np.ascontiguousarray(np.concatenate(self.classes) if self.classes else np.zeros(0, np.int64))
+        self._class_start = np.cumsum([0] + [len(c) for c in self.classes]).astype(np.int64)
         # Neighbour lists in CSR order: the other cell, the offset to it, the
         # outward normal and l/V_i of each face of point i.
         order_edges = g.neighbour_edge
@@ -478,10 +483,8 @@ class PaperScheme:
                                      self.graph.neighbour_start, self._neighbour_normal, self._neighbour_l_over_v,
                                      dt, self.p_max, clip, substep, substeps, choice,
                                      step_key(self.seed, step * 65536 + substep, STREAM_SWAP))
-            partner_key = step_key(self.seed, step * 65536 + substep, STREAM_PARTNER)
-            for active in self.classes:
-                swaps += _paper_apply_class(sizes, carried, self.graph.edges, active, self._local_index,
-                                            choice, partner_key)
+            swaps += _paper_apply(sizes, carried, self.graph.edges, self._class_start, self._class_edges,
+                                  self._local_index, choice, step_key(self.seed, step * 65536 + substep, STREAM_PARTNER))
             substep += 1
             if substep >= substeps.max():
                 break

@@ -14,4 +14,5 @@ validate(config, str(REPO / "workflow" / "schemas" / "config.schema.yaml"))
 # same one so a job sees exactly what the DAG was built with.
 PYTHON = sys.executable
 RESULTS = config.get("results_dir", "results")
-FINAL_TARGETS = []
+FINAL_TARGETS = []  # `snakemake` (rule all)
+PAPER_TARGETS = []  # `snakemake paper`: adds the M = 1000 runs and the paper's sweeps

@@ -21,6 +21,11 @@ properties:
         type: array
         items: {enum: [paper, pair]}
       M:
+        description: cells per point of the default runs
+        type: array
+        items: {type: integer, minimum: 1}
+      paper_M:
+        description: further M of the `paper` target (the slow M = 1000 runs)
         type: array
         items: {type: integer, minimum: 1}
       seeds:

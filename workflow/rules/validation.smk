@@ -1,0 +1,61 @@
+# Validation lattices of SPEC §3 (no DEM, no streamlines): bidisperse
+# segregation and mixing on the structured and unstructured lattices.
+VALIDATION = config["validation"]
+VALIDATION_DIR = f"{RESULTS}/validation"
+
+
+def validation_runs(Ms):
+    return expand(f"{VALIDATION_DIR}/{{mechanism}}-{{lattice}}-{{scheme}}-M{{M}}-seed{{seed}}/error.csv",
+                  mechanism=VALIDATION["mechanisms"], lattice=VALIDATION["lattices"],
+                  scheme=VALIDATION["schemes"], M=Ms, seed=VALIDATION["seeds"])
+
+
+rule validation_run:
+    output:
+        error=f"{VALIDATION_DIR}/{{mechanism}}-{{lattice}}-{{scheme}}-M{{M}}-seed{{seed}}/error.csv",
+        profile=f"{VALIDATION_DIR}/{{mechanism}}-{{lattice}}-{{scheme}}-M{{M}}-seed{{seed}}/profile.csv",
+        plot=f"{VALIDATION_DIR}/{{mechanism}}-{{lattice}}-{{scheme}}-M{{M}}-seed{{seed}}/spatiotemporal.png",
+    wildcard_constraints:
+        mechanism="segregation|mixing",
+        lattice="structured|unstructured",
+        scheme="pair|paper",
+        M=r"\d+",
+        seed=r"\d+",
+    params:
+        out=lambda wc, output: Path(output.error).parent,
+    threads: 2
+    resources:
+        mem_mb=lambda wc: 1000 + 3 * int(wc.M),
+        runtime=lambda wc: 10 + int(wc.M) // 10,
+    log:
+        f"{RESULTS}/logs/validation/{{mechanism}}-{{lattice}}-{{scheme}}-M{{M}}-seed{{seed}}.log",
+    benchmark:
+        f"{RESULTS}/benchmarks/validation/{{mechanism}}-{{lattice}}-{{scheme}}-M{{M}}-seed{{seed}}.tsv"
+    shell:
+        "NUMBA_NUM_THREADS={threads} {PYTHON} -m hetmill validate {wildcards.mechanism} "
+        "--lattice {wildcards.lattice} --scheme {wildcards.scheme} --M {wildcards.M} "
+        "--seed {wildcards.seed} --out {params.out} > {log} 2>&1"
+
+
+rule validation_summary:
+    input:
+        lambda wc: validation_runs(VALIDATION["M"] + (VALIDATION.get("paper_M", []) if wc.name == "paper" else [])),
+    output:
+        table=f"{VALIDATION_DIR}/{{name}}_errors.csv",
+        plot=f"{VALIDATION_DIR}/{{name}}_error_vs_M.png",
+    wildcard_constraints:
+        name="default|paper",
+    threads: 1
+    resources:
+        mem_mb=500,
+        runtime=5,
+    log:
+        f"{RESULTS}/logs/validation/{{name}}_summary.log",
+    benchmark:
+        f"{RESULTS}/benchmarks/validation/{{name}}_summary.tsv"
+    shell:
+        "{PYTHON} -m hetmill validation-summary {input} --table {output.table} --plot {output.plot} > {log} 2>&1"
+
+
+FINAL_TARGETS.append(f"{VALIDATION_DIR}/default_errors.csv")
+PAPER_TARGETS.append(f"{VALIDATION_DIR}/paper_errors.csv")
