@@ -1,0 +1,60 @@
+"""`python -m liggghts_inputs prepare|run|snapshot|folder ...`: the DEM stage from the shell."""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import yaml
+
+from .parameters import MillParameters
+from .prepare import prepare_run_folder, run_folder_name
+from .runner import LiggghtsError, run_liggghts
+from .snapshot import draw_snapshot, load_run_parameters
+
+
+def mill_from_config(config_path: str, mill: str) -> MillParameters:
+    config = yaml.safe_load(Path(config_path).read_text())
+    mills = config.get("mills", {})
+    if mill not in mills:
+        raise ValueError(f"{config_path}: no mill '{mill}' under 'mills:' (have {sorted(mills)})")
+    return MillParameters.from_config(mill, mills[mill])
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m liggghts_inputs", description=__doc__)
+    commands = parser.add_subparsers(dest="command", required=True)
+    folder = commands.add_parser("folder", help="print the run folder name <mill>-<params hash>")
+    prepare = commands.add_parser("prepare", help="write shell.stl, in.mill, run.json")
+    for sub in (folder, prepare):
+        sub.add_argument("--config", default="config/config.yaml")
+        sub.add_argument("--mill", required=True)
+    prepare.add_argument("rundir")
+    run = commands.add_parser("run", help="run LIGGGHTS in a prepared folder, write dem_summary.json")
+    run.add_argument("rundir")
+    run.add_argument("--threads", type=int, default=1, help="MPI processes (1 = serial)")
+    run.add_argument("--liggghts", default="liggghts", help="LIGGGHTS executable")
+    snapshot = commands.add_parser("snapshot", help="PNG of the last frame of a finished run")
+    snapshot.add_argument("rundir")
+    snapshot.add_argument("png")
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "folder":
+            print(run_folder_name(mill_from_config(args.config, args.mill)))
+        elif args.command == "prepare":
+            print(prepare_run_folder(mill_from_config(args.config, args.mill), args.rundir))
+        elif args.command == "run":
+            summary = run_liggghts(args.rundir, load_run_parameters(args.rundir), args.threads, args.liggghts)
+            print(f"{summary['mill']}: {summary['particle_count']} rocks, dt = {summary['timestep_s']:.3g} s, "
+                  f"{summary['particle_steps_per_s']:.3g} particle-steps/s, wall {summary['wall_time_s']:.1f} s, "
+                  f"settled at revolution {summary['settle_revolution']:.2f}")
+        elif args.command == "snapshot":
+            print(draw_snapshot(args.rundir, args.png))
+    except (ValueError, LiggghtsError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

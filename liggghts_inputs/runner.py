@@ -1,0 +1,244 @@
+"""Run LIGGGHTS in a prepared folder, follow its thermo output, catch failures, summarise.
+
+On an error LIGGGHTS calls MPI_Abort and piped stdout can lose the message, so the
+runner reads the `-log` file (and keeps the screen output in `screen.liggghts`).
+Every failure raises LiggghtsError naming the log path.
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from hetmill.progress import Progress
+
+from .dumpfile import DumpError, frame_summary, read_frames
+from .parameters import MillParameters
+from .prepare import DUMP_RELATIVE, INPUT_NAME, LOG_NAME
+
+SCREEN_NAME = "screen.liggghts"
+SUMMARY_NAME = "dem_summary.json"
+# Order of `thermo_style custom` in in.mill.template (LIGGGHTS truncates the header names).
+THERMO_COLUMNS = ("step", "atoms", "ke", "rotational_ke", "com_x", "com_y", "cpu")
+# Blocks of this fraction of a revolution smooth the lifter-passing ripple of the kinetic energy.
+SETTLE_BLOCK_REVOLUTIONS = 0.25
+
+
+class LiggghtsError(RuntimeError):
+    pass
+
+
+@dataclass
+class Thermo:
+    """Thermo rows of all `run` commands of a log, in order."""
+    rows: np.ndarray          # (n, len(THERMO_COLUMNS))
+    loop_time_s: float        # sum of the 'Loop time' of completed runs
+
+    def column(self, name: str) -> np.ndarray:
+        return self.rows[:, THERMO_COLUMNS.index(name)]
+
+
+def parse_log(log_path: Path) -> tuple[Thermo, list[str]]:
+    """Thermo table and the ERROR lines of a LIGGGHTS log (possibly of a run still going)."""
+    rows, errors, loop_time = [], [], 0.0
+    in_table = False
+    text = log_path.read_text(errors="replace") if log_path.exists() else ""
+    for line in text.splitlines():
+        stripped = line.strip()
+        if stripped.startswith("ERROR"):
+            errors.append(stripped)
+        if stripped.startswith("Step") and "Atoms" in stripped:
+            in_table = True
+            continue
+        if stripped.startswith("Loop time of"):
+            in_table = False
+            loop_time += float(stripped.split()[3])
+            continue
+        if in_table:
+            fields = stripped.split()
+            if len(fields) == len(THERMO_COLUMNS):
+                try:
+                    rows.append([float(f) for f in fields])
+                except ValueError:
+                    pass  # an INFO/WARNING line inside the table
+    table = np.array(rows, dtype=float).reshape(-1, len(THERMO_COLUMNS))
+    return Thermo(table, loop_time), errors
+
+
+def liggghts_command(threads: int, binary: str = "liggghts") -> list[str]:
+    serial = [binary, "-in", INPUT_NAME, "-log", LOG_NAME]
+    if threads <= 1:
+        return serial
+    return ["mpirun", "-np", str(threads)] + serial
+
+
+def _environment() -> dict:
+    env = dict(os.environ)
+    if hasattr(os, "geteuid") and os.geteuid() == 0:
+        # Open MPI refuses to start as root without both variables.
+        env.update(OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+    return env
+
+
+def run_liggghts(folder: str | Path, params: MillParameters, threads: int = 1,
+                 binary: str = "liggghts", show_progress: bool = True) -> dict:
+    """Run in.mill in `folder`, check it, write dem_summary.json and return the summary."""
+    folder = Path(folder).resolve()
+    log_path = folder / LOG_NAME
+    command = liggghts_command(threads, binary)
+    for program in {command[0], binary}:
+        if shutil.which(program) is None:
+            raise LiggghtsError(f"'{program}' not found on PATH: install LIGGGHTS (make liggghts); "
+                                f"nothing was run, the log would be {log_path}")
+    if not (folder / INPUT_NAME).exists():
+        raise LiggghtsError(f"{folder / INPUT_NAME} missing: prepare the run folder first")
+    for stale in (log_path, folder / DUMP_RELATIVE):
+        stale.unlink(missing_ok=True)
+    total_steps = params.runup_steps + params.sampling_steps
+    start = time.perf_counter()
+    with open(folder / SCREEN_NAME, "w") as screen:
+        process = subprocess.Popen(command, cwd=folder, stdout=screen, stderr=subprocess.STDOUT,
+                                   env=_environment())
+        label = f"DEM {params.name} ({threads} proc) steps"
+        with Progress(total_steps, label, min_interval_s=1.0) as bar:
+            while process.poll() is None:
+                time.sleep(1.0)
+                if show_progress:
+                    thermo, _ = parse_log(log_path)
+                    if len(thermo.rows):
+                        bar.update(thermo.rows[-1, 0])
+            thermo, errors = parse_log(log_path)
+            if len(thermo.rows):
+                bar.update(thermo.rows[-1, 0])
+    wall_time = time.perf_counter() - start
+    check_run(folder, params, process.returncode, thermo, errors)
+    settle = settle_analysis(thermo, params)
+    summary = build_summary(folder, params, thermo, settle, wall_time, threads)
+    (folder / SUMMARY_NAME).write_text(json.dumps(summary, indent=2) + "\n")
+    if not settle["settled"]:
+        raise LiggghtsError(
+            f"mill '{params.name}': the charge settled only at revolution "
+            f"{settle['settle_revolution']:.2f}, after the sampling window started at revolution "
+            f"{params.runup_revolutions}: increase runup_revolutions (summary {folder / SUMMARY_NAME}, "
+            f"log {log_path})")
+    return summary
+
+
+def check_run(folder: Path, params: MillParameters, returncode: int, thermo: Thermo,
+              errors: list[str]):
+    """Raise LiggghtsError for a failed exit, lost atoms, a short run or a short dump."""
+    log_path = folder / LOG_NAME
+    if returncode != 0 or errors:
+        reason = errors[-1] if errors else f"no ERROR line in the log; see {folder / SCREEN_NAME}"
+        raise LiggghtsError(f"LIGGGHTS failed (exit code {returncode}): {reason} (log {log_path})")
+    expected_steps = params.runup_steps + params.sampling_steps
+    if not len(thermo.rows) or thermo.rows[-1, 0] != expected_steps:
+        last = int(thermo.rows[-1, 0]) if len(thermo.rows) else 0
+        raise LiggghtsError(f"LIGGGHTS stopped at step {last} of {expected_steps} (log {log_path})")
+    atoms = thermo.column("atoms")[thermo.column("step") > 0]
+    if atoms.min() != params.particle_count or atoms.max() != params.particle_count:
+        raise LiggghtsError(f"atom count went from {params.particle_count} to {int(atoms.min())}: "
+                            f"rocks were lost or not all inserted (log {log_path})")
+    dump_path = folder / DUMP_RELATIVE
+    expected_frames = params.sampling_steps // params.steps_between_frames + 1
+    try:
+        timesteps, counts = frame_summary(dump_path) if dump_path.exists() else ([], [])
+    except DumpError as error:
+        raise LiggghtsError(f"dump is broken: {error} (log {log_path})") from error
+    if len(timesteps) != expected_frames or (timesteps and timesteps[-1] != expected_steps):
+        raise LiggghtsError(f"{dump_path} has {len(timesteps)} frames, expected {expected_frames} "
+                            f"up to step {expected_steps}: the dump stopped early (log {log_path})")
+    if set(counts) != {params.particle_count}:
+        raise LiggghtsError(f"{dump_path}: frames hold {sorted(set(counts))} atoms, expected "
+                            f"{params.particle_count} (log {log_path})")
+
+
+def settle_analysis(thermo: Thermo, params: MillParameters) -> dict:
+    """Revolution from which kinetic energy and centre of mass stay within the bands of the sampling window.
+
+    The thermo series is cut into blocks of SETTLE_BLOCK_REVOLUTIONS. The reference is the
+    sampling window: a block is in band if its mean kinetic energy is within
+    max(settle_ke_tolerance x mean, 3 std of the window's block means) of the window's mean, and
+    its centre of mass likewise within max(settle_com_tolerance x R, 3 std). The charge has
+    settled at the start of the first block after which every block is in band.
+    """
+    steps = thermo.column("step")
+    keep = steps > 0  # step 0 is before insertion
+    revolutions = steps[keep] / params.steps_per_revolution
+    block = np.floor(revolutions / SETTLE_BLOCK_REVOLUTIONS - 1e-9).astype(int)
+    sampling_start_revolution = params.runup_steps / params.steps_per_revolution
+    series = {"ke": (thermo.column("ke")[keep], params.settle_ke_tolerance, True),
+              "com_x": (thermo.column("com_x")[keep], params.settle_com_tolerance * params.radius_m, False),
+              "com_y": (thermo.column("com_y")[keep], params.settle_com_tolerance * params.radius_m, False)}
+    block_ids = np.unique(block)
+    in_band = np.ones(len(block_ids), dtype=bool)
+    bands = {}
+    for name, (values, tolerance, relative) in series.items():
+        means = np.array([values[block == b].mean() for b in block_ids])
+        window = block_ids * SETTLE_BLOCK_REVOLUTIONS >= sampling_start_revolution - 1e-9
+        reference = means[window].mean()
+        spread = 3 * means[window].std()
+        half_width = max(tolerance * abs(reference) if relative else tolerance, spread)
+        in_band &= np.abs(means - reference) <= half_width
+        bands[name] = {"sampling_mean": float(reference), "band_half_width": float(half_width)}
+    out_of_band = np.nonzero(~in_band)[0]
+    first_settled = out_of_band[-1] + 1 if len(out_of_band) else 0
+    settle_revolution = (float(block_ids[first_settled] * SETTLE_BLOCK_REVOLUTIONS)
+                         if first_settled < len(block_ids) else float("inf"))
+    return {"settle_revolution": settle_revolution,
+            "settled": settle_revolution <= sampling_start_revolution + 1e-9,
+            "block_revolutions": SETTLE_BLOCK_REVOLUTIONS,
+            "bands": bands}
+
+
+def build_summary(folder: Path, params: MillParameters, thermo: Thermo, settle: dict,
+                  wall_time_s: float, threads: int) -> dict:
+    first = next(read_frames(folder / DUMP_RELATIVE))
+    total_steps = params.runup_steps + params.sampling_steps
+    dt = params.timestep_s
+    return {
+        "mill": params.name,
+        "diameter_m": params.diameter_m,
+        "radius_m": params.radius_m,
+        "slab_thickness_m": params.slab_thickness_m,
+        "speed_rpm": params.speed_rpm,
+        "critical_speed_rpm": params.critical_speed_rpm,
+        "omega_rad_s": params.omega_rad_s,
+        "rho_m_kg_m3": params.rho_m_kg_m3,
+        "fill_fraction": params.fill_fraction,
+        "lifters": {"count": params.lifter_count, "height_m": params.lifter_height_m,
+                    "width_m": params.lifter_width_m, "face_angle_deg": params.lifter_face_angle_deg},
+        "particle_count": params.particle_count,
+        "total_particle_mass_kg": float(first.columns["mass"].sum()),
+        "mean_particle_diameter_m": float(2 * first.columns["radius"].mean()),
+        "timestep_s": dt,
+        "rayleigh_time_s": params.rayleigh_time_s,
+        "steps_per_revolution": params.steps_per_revolution,
+        "total_steps": total_steps,
+        "threads": threads,
+        "wall_time_s": wall_time_s,
+        "liggghts_loop_time_s": thermo.loop_time_s,
+        "particle_steps_per_s": params.particle_count * total_steps / thermo.loop_time_s,
+        "runup_revolutions": params.runup_steps / params.steps_per_revolution,
+        "settle_revolution": settle["settle_revolution"],
+        "settled_before_sampling": settle["settled"],
+        "settle_check": settle,
+        "sampling_start_s": params.runup_steps * dt,
+        "sampling_end_s": total_steps * dt,
+        "sampling_revolutions": params.sampling_steps / params.steps_per_revolution,
+        "frame_interval_s": params.steps_between_frames * dt,
+        "dump_path": str(DUMP_RELATIVE),
+        "dump_columns": list(first.columns),
+        "stress_columns_note": "c_stress[1..6] = xx yy zz xy xz yz of compute stress/atom virial "
+                               "(rock-rock contacts only), Pa m^3, compression negative",
+        "shell_stl": "shell.stl",
+        "shell_angle_note": "the shell is rotated by omega_rad_s * t from shell.stl (t = 0 at step 0)",
+        "log": LOG_NAME,
+        "input": INPUT_NAME,
+    }

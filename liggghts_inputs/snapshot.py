@@ -1,0 +1,64 @@
+"""PNG snapshot of the charge: rocks as discs coloured by in-plane speed, shell and lifters drawn."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.collections import PatchCollection  # noqa: E402
+from matplotlib.patches import Circle, Polygon  # noqa: E402
+
+from .dumpfile import last_frame  # noqa: E402
+from .geometry import shell_polygon  # noqa: E402
+from .parameters import MillParameters  # noqa: E402
+from .runner import SUMMARY_NAME  # noqa: E402
+
+
+def load_run_parameters(folder: str | Path) -> MillParameters:
+    record = json.loads((Path(folder) / "run.json").read_text())
+    return MillParameters(**record["mill"])
+
+
+def draw_snapshot(folder: str | Path, png_path: str | Path, dpi: int = 110) -> Path:
+    """Last sampled frame of the run in `folder`, seen from +z (the shell turns counter-clockwise)."""
+    folder = Path(folder)
+    params = load_run_parameters(folder)
+    summary = json.loads((folder / SUMMARY_NAME).read_text())
+    frame = last_frame(folder / summary["dump_path"])
+    time_s = frame.timestep * summary["timestep_s"]
+    angle = params.omega_rad_s * time_s
+    rotation = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+    outline = shell_polygon(params) @ rotation.T
+    c = frame.columns
+    speed = np.hypot(c["vx"], c["vy"])
+
+    figure, axes = plt.subplots(figsize=(6.4, 5.6))
+    # Draw large z last so that the front layer of the slab is on top.
+    order = np.argsort(c["z"])
+    discs = PatchCollection([Circle((c["x"][i], c["y"][i]), c["radius"][i]) for i in order],
+                            cmap="viridis", edgecolor="k", linewidth=0.2)
+    discs.set_array(speed[order])
+    axes.add_collection(discs)
+    axes.add_patch(Polygon(outline, closed=True, fill=False, edgecolor="0.2", linewidth=1.2))
+    figure.colorbar(discs, ax=axes, label="in-plane speed |v| (m/s)")
+    shell_speed = abs(params.omega_rad_s) * params.radius_m
+    axes.set_title(f"{params.name}: D = {params.diameter_m:g} m, {params.speed_rpm:.3g} rpm "
+                   f"(shell {shell_speed:.2f} m/s), {params.particle_count} rocks\n"
+                   f"t = {time_s:.2f} s (revolution {time_s / params.revolution_period_s:.2f}), "
+                   "counter-clockwise", fontsize=9)
+    limit = 1.05 * params.radius_m
+    axes.set_xlim(-limit, limit)
+    axes.set_ylim(-limit, limit)
+    axes.set_aspect("equal")
+    axes.set_xlabel("x (m)")
+    axes.set_ylabel("y (m)")
+    figure.tight_layout()
+    png_path = Path(png_path)
+    png_path.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(png_path, dpi=dpi)
+    plt.close(figure)
+    return png_path
