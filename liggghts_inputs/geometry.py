@@ -20,8 +20,9 @@ def shell_polygon(params: MillParameters, max_segment_m: float | None = None) ->
     """(n, 2) vertices of the inner shell outline, counter-clockwise, not closed (last != first)."""
     radius = params.radius_m
     if max_segment_m is None:
-        # Facets shorter than the smallest rock keep the polygonal shell close to a circle.
-        max_segment_m = 0.5 * params.rock_diameter_min_m
+        # Facets as long as the largest rock: the polygon deviates from the circle by
+        # d_max^2/(8 R) (under 2 mm in the AG mill), and the wall cost grows with the facet count.
+        max_segment_m = params.rock_diameter_max_m
 
     def arc(theta_start: float, theta_end: float) -> list[tuple[float, float]]:
         """Points on the shell from theta_start (included) to theta_end (excluded)."""

@@ -114,9 +114,10 @@ class MillParameters:
         _require(self.size_classes == 1 or self.rock_diameter_max_m > self.rock_diameter_min_m,
                  "size_classes", "several classes need rock_diameter_max_m > rock_diameter_min_m")
         # The periodic slab must be longer than the neighbour cut-off (largest rock + skin).
-        _require(self.slab_thickness_m >= 1.5 * self.rock_diameter_max_m, "slab_thickness_m",
-                 f"{self.slab_thickness_m} m must be at least 1.5 x rock_diameter_max_m "
-                 f"= {1.5 * self.rock_diameter_max_m} m (periodic slab)")
+        cutoff = self.rock_diameter_max_m + self.neighbour_skin_m
+        _require(self.slab_thickness_m > cutoff, "slab_thickness_m",
+                 f"{self.slab_thickness_m} m must exceed the neighbour cut-off rock_diameter_max_m + skin "
+                 f"= {cutoff:.4g} m (periodic slab)")
         _require(0.3 <= self.bulk_solid_fraction <= 0.74, "bulk_solid_fraction",
                  f"must be in [0.3, 0.74], got {self.bulk_solid_fraction}")
         self._validate_lifters()
@@ -173,6 +174,11 @@ class MillParameters:
     @property
     def radius_m(self) -> float:
         return 0.5 * self.diameter_m
+
+    @property
+    def neighbour_skin_m(self) -> float:
+        # Half the smallest rock: list rebuilds are cheap next to a missed contact.
+        return 0.5 * self.rock_diameter_min_m
 
     @property
     def critical_speed_rpm(self) -> float:

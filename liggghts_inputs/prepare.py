@@ -56,8 +56,7 @@ def render_input(params: MillParameters) -> str:
         "timestep_s": f"{params.timestep_s:.9g}",
         "timestep_rayleigh_fraction": f"{params.timestep_s / params.rayleigh_time_s:.4g}",
         "rayleigh_time_s": f"{params.rayleigh_time_s:.4g}",
-        # Half the smallest rock: rebuilds are cheap next to missing a contact.
-        "skin_m": f"{0.5 * params.rock_diameter_min_m:.6g}",
+        "skin_m": f"{params.neighbour_skin_m:.6g}",
         "steps_between_frames": params.steps_between_frames,
         "steps_between_mesh_frames": params.steps_per_revolution // MESH_FRAMES_PER_REVOLUTION,
         "runup_steps": params.runup_steps,

@@ -1,7 +1,8 @@
 """Run LIGGGHTS in a prepared folder, follow its thermo output, catch failures, summarise.
 
-On an error LIGGGHTS calls MPI_Abort and piped stdout can lose the message, so the
-runner reads the `-log` file (and keeps the screen output in `screen.liggghts`).
+On an error LIGGGHTS calls MPI_Abort and piped or buffered output can lose the message,
+so the runner reads the `-log` file and a line-buffered copy of the screen output
+(`screen.liggghts`) for ERROR lines.
 Every failure raises LiggghtsError naming the log path.
 """
 from __future__ import annotations
@@ -73,6 +74,10 @@ def parse_log(log_path: Path) -> tuple[Thermo, list[str]]:
 
 def liggghts_command(threads: int, binary: str = "liggghts") -> list[str]:
     serial = [binary, "-in", INPUT_NAME, "-log", LOG_NAME]
+    if shutil.which("stdbuf"):
+        # An error on one process ends in MPI_Abort without flushing the log; a line-buffered
+        # screen keeps the ERROR line in screen.liggghts.
+        serial = ["stdbuf", "-oL", "-eL"] + serial
     if threads <= 1:
         return serial
     return ["mpirun", "-np", str(threads)] + serial
@@ -114,6 +119,8 @@ def run_liggghts(folder: str | Path, params: MillParameters, threads: int = 1,
                     if len(thermo.rows):
                         bar.update(thermo.rows[-1, 0])
             thermo, errors = parse_log(log_path)
+            errors += [line.strip() for line in (folder / SCREEN_NAME).read_text(errors="replace").splitlines()
+                       if line.startswith("ERROR")]
             if len(thermo.rows):
                 bar.update(thermo.rows[-1, 0])
     wall_time = time.perf_counter() - start
@@ -171,8 +178,9 @@ def settle_analysis(thermo: Thermo, params: MillParameters) -> dict:
     steps = thermo.column("step")
     keep = steps > 0  # step 0 is before insertion
     revolutions = steps[keep] / params.steps_per_revolution
-    block = np.floor(revolutions / SETTLE_BLOCK_REVOLUTIONS - 1e-9).astype(int)
     sampling_start_revolution = params.runup_steps / params.steps_per_revolution
+    # Blocks counted from the start of sampling: block >= 0 is the sampling window.
+    block = np.floor((revolutions - sampling_start_revolution) / SETTLE_BLOCK_REVOLUTIONS - 1e-9).astype(int)
     series = {"ke": (thermo.column("ke")[keep], params.settle_ke_tolerance, True),
               "com_x": (thermo.column("com_x")[keep], params.settle_com_tolerance * params.radius_m, False),
               "com_y": (thermo.column("com_y")[keep], params.settle_com_tolerance * params.radius_m, False)}
@@ -181,7 +189,7 @@ def settle_analysis(thermo: Thermo, params: MillParameters) -> dict:
     bands = {}
     for name, (values, tolerance, relative) in series.items():
         means = np.array([values[block == b].mean() for b in block_ids])
-        window = block_ids * SETTLE_BLOCK_REVOLUTIONS >= sampling_start_revolution - 1e-9
+        window = block_ids >= 0
         reference = means[window].mean()
         spread = 3 * means[window].std()
         half_width = max(tolerance * abs(reference) if relative else tolerance, spread)
@@ -189,10 +197,10 @@ def settle_analysis(thermo: Thermo, params: MillParameters) -> dict:
         bands[name] = {"sampling_mean": float(reference), "band_half_width": float(half_width)}
     out_of_band = np.nonzero(~in_band)[0]
     first_settled = out_of_band[-1] + 1 if len(out_of_band) else 0
-    settle_revolution = (float(block_ids[first_settled] * SETTLE_BLOCK_REVOLUTIONS)
+    settle_revolution = (max(0.0, sampling_start_revolution + block_ids[first_settled] * SETTLE_BLOCK_REVOLUTIONS)
                          if first_settled < len(block_ids) else float("inf"))
     return {"settle_revolution": settle_revolution,
-            "settled": settle_revolution <= sampling_start_revolution + 1e-9,
+            "settled": bool(block_ids[first_settled] <= 0) if first_settled < len(block_ids) else False,
             "block_revolutions": SETTLE_BLOCK_REVOLUTIONS,
             "bands": bands}
 
