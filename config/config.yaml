@@ -11,8 +11,8 @@ validation:
 # DEM scenes (LIGGGHTS). Keys are SI unless they name a unit. Each mill's run folder is
 # results/dem/<mill>-<params_hash of its parameters>, so solver changes re-use it.
 dem:
-  threads: 2            # MPI processes for a run (1 = serial, no mpirun)
-  snapshot_mill: ag_mill
+  threads: 1            # MPI processes per run (1 = serial, no mpirun; see docs/dem.md)
+  targets: [ag_mill]    # mills whose dem_summary.json and snapshot PNG are final targets
 mills:
   ag_mill:              # SPEC section 6 / paper Table 3: 6 m, 30 % fill, 13.5 rpm
     diameter_m: 6.0

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
@@ -11,6 +12,12 @@ from .parameters import MillParameters
 from .prepare import prepare_run_folder, run_folder_name
 from .runner import LiggghtsError, run_liggghts
 from .snapshot import draw_snapshot, load_run_parameters
+
+
+def mill_from_arguments(args) -> MillParameters:
+    if args.params_json is not None:
+        return MillParameters.from_config(args.mill, json.loads(args.params_json))
+    return mill_from_config(args.config, args.mill)
 
 
 def mill_from_config(config_path: str, mill: str) -> MillParameters:
@@ -27,7 +34,8 @@ def main(argv=None) -> int:
     folder = commands.add_parser("folder", help="print the run folder name <mill>-<params hash>")
     prepare = commands.add_parser("prepare", help="write shell.stl, in.mill, run.json")
     for sub in (folder, prepare):
-        sub.add_argument("--config", default="config/config.yaml")
+        sub.add_argument("--config", default="config/config.yaml", help="read the mill from this file's 'mills:'")
+        sub.add_argument("--params-json", help="the mill's parameters as JSON (instead of --config)")
         sub.add_argument("--mill", required=True)
     prepare.add_argument("rundir")
     run = commands.add_parser("run", help="run LIGGGHTS in a prepared folder, write dem_summary.json")
@@ -40,9 +48,9 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     try:
         if args.command == "folder":
-            print(run_folder_name(mill_from_config(args.config, args.mill)))
+            print(run_folder_name(mill_from_arguments(args)))
         elif args.command == "prepare":
-            print(prepare_run_folder(mill_from_config(args.config, args.mill), args.rundir))
+            print(prepare_run_folder(mill_from_arguments(args), args.rundir))
         elif args.command == "run":
             summary = run_liggghts(args.rundir, load_run_parameters(args.rundir), args.threads, args.liggghts)
             print(f"{summary['mill']}: {summary['particle_count']} rocks, dt = {summary['timestep_s']:.3g} s, "

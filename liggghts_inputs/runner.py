@@ -115,7 +115,8 @@ def run_liggghts(folder: str | Path, params: MillParameters, threads: int = 1,
             while process.poll() is None:
                 time.sleep(1.0)
                 if show_progress:
-                    thermo, _ = parse_log(log_path)
+                    # The screen copy is line-buffered; the log file is written in blocks.
+                    thermo, _ = parse_log(folder / SCREEN_NAME)
                     if len(thermo.rows):
                         bar.update(thermo.rows[-1, 0])
             thermo, errors = parse_log(log_path)

@@ -23,7 +23,7 @@ def load_run_parameters(folder: str | Path) -> MillParameters:
     return MillParameters(**record["mill"])
 
 
-def draw_snapshot(folder: str | Path, png_path: str | Path, dpi: int = 110) -> Path:
+def draw_snapshot(folder: str | Path, png_path: str | Path, dpi: int = 90) -> Path:
     """Last sampled frame of the run in `folder`, seen from +z (the shell turns counter-clockwise)."""
     folder = Path(folder)
     params = load_run_parameters(folder)

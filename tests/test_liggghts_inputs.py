@@ -315,3 +315,17 @@ def test_two_mpi_processes_give_a_complete_run(tmp_path):
     summary = run_liggghts(folder, params, threads=2, show_progress=False)
     assert re.search(r"(2 by 1|1 by 2) by 1 MPI processor grid", (folder / LOG_NAME).read_text())
     assert summary["particle_count"] == params.particle_count
+
+
+def test_config_schema_accepts_the_scenes_and_rejects_a_bad_mill():
+    import jsonschema
+    schema = yaml.safe_load((REPO / "workflow" / "schemas" / "config.schema.yaml").read_text())
+    config = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
+    jsonschema.validate(config, schema)
+    config["mills"]["ag_mill"]["fill_fraction"] = 1.2
+    with pytest.raises(jsonschema.ValidationError, match="fill_fraction|1.2"):
+        jsonschema.validate(config, schema)
+    config["mills"]["ag_mill"]["fill_fraction"] = 0.3
+    config["mills"]["ag_mill"]["speed_fraction_of_critical"] = 0.5  # two speeds
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.validate(config, schema)

@@ -27,3 +27,59 @@ properties:
         type: array
         items: {type: integer, minimum: 0}
     required: [mechanisms, lattices, schemes, M, seeds]
+  dem:
+    description: how the LIGGGHTS DEM runs (not part of the run-folder hash)
+    type: object
+    additionalProperties: false
+    properties:
+      threads:
+        type: integer
+        minimum: 1
+        description: MPI processes per LIGGGHTS run (1 = serial, no mpirun)
+      targets:
+        type: array
+        items: {type: string}
+        description: mills whose dem_summary.json and snapshot.png are final targets
+    required: [threads, targets]
+  mills:
+    description: DEM scenes; each name maps to one mill slab (SI unless the key names a unit)
+    type: object
+    additionalProperties:
+      type: object
+      additionalProperties: false
+      oneOf:
+        - required: [speed_rpm]
+        - required: [speed_fraction_of_critical]
+      required: [diameter_m, slab_thickness_m, fill_fraction, rho_m_kg_m3, rock_diameter_min_m,
+                 rock_diameter_max_m, size_classes, bulk_solid_fraction, lifter_count, lifter_height_m,
+                 lifter_width_m, lifter_face_angle_deg, youngs_modulus_pa, poisson_ratio, restitution,
+                 sliding_friction, rolling_friction, rayleigh_fraction, runup_revolutions,
+                 sampling_revolutions, frames_per_revolution, settle_ke_tolerance,
+                 settle_com_tolerance, seed]
+      properties:
+        diameter_m: {type: number, exclusiveMinimum: 0, description: "shell inner diameter (m)"}
+        slab_thickness_m: {type: number, exclusiveMinimum: 0, description: "periodic slab length along the mill axis (m); > largest rock + skin"}
+        fill_fraction: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, description: "bulk charge volume / mill volume (1 = 100 %)"}
+        speed_rpm: {type: number, exclusiveMinimum: 0, description: "shell speed (rpm), counter-clockwise seen from +z; warns above N_c = 42.3/sqrt(D)"}
+        speed_fraction_of_critical: {type: number, exclusiveMinimum: 0, description: "shell speed as a fraction of N_c = 42.3/sqrt(D) rpm (instead of speed_rpm)"}
+        rho_m_kg_m3: {type: number, exclusiveMinimum: 0, description: "rock density (kg/m3)"}
+        rock_diameter_min_m: {type: number, exclusiveMinimum: 0, description: "smallest DEM rock (m); sets the time step"}
+        rock_diameter_max_m: {type: number, exclusiveMinimum: 0, description: "largest DEM rock (m)"}
+        size_classes: {type: integer, minimum: 1, description: "log-spaced rock sizes between min and max, equal mass each"}
+        bulk_solid_fraction: {type: number, minimum: 0.3, maximum: 0.74, description: "solid fraction of the charge at rest (sets the rock count)"}
+        lifter_count: {type: integer, minimum: 0, description: "lifters on the shell"}
+        lifter_height_m: {type: number, minimum: 0, description: "lifter height from its base chord (m)"}
+        lifter_width_m: {type: number, minimum: 0, description: "lifter base width on the shell (m)"}
+        lifter_face_angle_deg: {type: number, minimum: 0, exclusiveMaximum: 90, description: "both lifter faces, from the radial direction (degrees)"}
+        youngs_modulus_pa: {type: number, exclusiveMinimum: 5.0e+6, description: "reduced Young's modulus of rock and shell (Pa)"}
+        poisson_ratio: {type: number, minimum: 0, exclusiveMaximum: 0.5}
+        restitution: {type: number, exclusiveMinimum: 0, maximum: 1, description: "normal coefficient of restitution"}
+        sliding_friction: {type: number, minimum: 0, description: "Coulomb friction coefficient"}
+        rolling_friction: {type: number, minimum: 0, description: "rolling friction coefficient (LIGGGHTS model cdt)"}
+        rayleigh_fraction: {type: number, exclusiveMinimum: 0, maximum: 0.5, description: "time step as a fraction of the Rayleigh time of the smallest rock"}
+        runup_revolutions: {type: number, exclusiveMinimum: 0, description: "revolutions before sampling (the charge must settle within them)"}
+        sampling_revolutions: {type: number, exclusiveMinimum: 0, description: "revolutions dumped for coarse-graining"}
+        frames_per_revolution: {type: integer, minimum: 4, description: "dump frames (and thermo lines) per revolution"}
+        settle_ke_tolerance: {type: number, exclusiveMinimum: 0, description: "relative kinetic-energy band of the settle check"}
+        settle_com_tolerance: {type: number, exclusiveMinimum: 0, description: "centre-of-mass band of the settle check, fraction of the radius"}
+        seed: {type: integer, minimum: 0, description: "selects the LIGGGHTS random seeds (primes above 10000)"}
