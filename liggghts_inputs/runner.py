@@ -131,10 +131,10 @@ def run_liggghts(folder: str | Path, params: MillParameters, threads: int = 1,
     (folder / SUMMARY_NAME).write_text(json.dumps(summary, indent=2) + "\n")
     if not settle["settled"]:
         raise LiggghtsError(
-            f"mill '{params.name}': the charge settled only at revolution "
-            f"{settle['settle_revolution']:.2f}, after the sampling window started at revolution "
-            f"{params.runup_revolutions}: increase runup_revolutions (summary {folder / SUMMARY_NAME}, "
-            f"log {log_path})")
+            f"mill '{params.name}': not steady before sampling (settled at revolution "
+            f"{settle['settle_revolution']:.2f}, sampling from revolution {params.runup_revolutions}, "
+            f"window steady: {settle['sampling_window_steady']}): increase runup_revolutions "
+            f"(summary {folder / SUMMARY_NAME}, log {log_path})")
     return summary
 
 
@@ -170,11 +170,13 @@ def check_run(folder: Path, params: MillParameters, returncode: int, thermo: The
 def settle_analysis(thermo: Thermo, params: MillParameters) -> dict:
     """Revolution from which kinetic energy and centre of mass stay within the bands of the sampling window.
 
-    The thermo series is cut into blocks of SETTLE_BLOCK_REVOLUTIONS. The reference is the
-    sampling window: a block is in band if its mean kinetic energy is within
-    max(settle_ke_tolerance x mean, 3 std of the window's block means) of the window's mean, and
-    its centre of mass likewise within max(settle_com_tolerance x R, 3 std). The charge has
-    settled at the start of the first block after which every block is in band.
+    The thermo series is cut into blocks of SETTLE_BLOCK_REVOLUTIONS counted back from the start
+    of sampling. The reference is the sampling window: a block is in band if its mean kinetic
+    energy is within settle_ke_tolerance x the window's mean kinetic energy of that mean, and
+    its centre of mass within settle_com_tolerance x R of the window's. The charge has settled
+    at the start of the first block after which every block is in band; the run is steady if
+    that is no later than the start of sampling and the two halves of the window also agree
+    within the same bands.
     """
     steps = thermo.column("step")
     keep = steps > 0  # step 0 is before insertion
@@ -182,26 +184,36 @@ def settle_analysis(thermo: Thermo, params: MillParameters) -> dict:
     sampling_start_revolution = params.runup_steps / params.steps_per_revolution
     # Blocks counted from the start of sampling: block >= 0 is the sampling window.
     block = np.floor((revolutions - sampling_start_revolution) / SETTLE_BLOCK_REVOLUTIONS - 1e-9).astype(int)
+    in_window = block >= 0
+    window_middle = 0.5 * (revolutions[in_window].min() + revolutions[in_window].max())
     series = {"ke": (thermo.column("ke")[keep], params.settle_ke_tolerance, True),
               "com_x": (thermo.column("com_x")[keep], params.settle_com_tolerance * params.radius_m, False),
               "com_y": (thermo.column("com_y")[keep], params.settle_com_tolerance * params.radius_m, False)}
     block_ids = np.unique(block)
     in_band = np.ones(len(block_ids), dtype=bool)
+    window_steady = True
     bands = {}
     for name, (values, tolerance, relative) in series.items():
         means = np.array([values[block == b].mean() for b in block_ids])
-        window = block_ids >= 0
-        reference = means[window].mean()
-        spread = 3 * means[window].std()
-        half_width = max(tolerance * abs(reference) if relative else tolerance, spread)
+        reference = means[block_ids >= 0].mean()
+        half_width = tolerance * abs(reference) if relative else tolerance
         in_band &= np.abs(means - reference) <= half_width
-        bands[name] = {"sampling_mean": float(reference), "band_half_width": float(half_width)}
+        window = values[in_window]
+        drift = abs(window[revolutions[in_window] > window_middle].mean()
+                    - window[revolutions[in_window] <= window_middle].mean())
+        window_steady &= bool(drift <= half_width)
+        bands[name] = {"sampling_mean": float(reference), "band_half_width": float(half_width),
+                       "window_half_difference": float(drift)}
     out_of_band = np.nonzero(~in_band)[0]
     first_settled = out_of_band[-1] + 1 if len(out_of_band) else 0
-    settle_revolution = (max(0.0, sampling_start_revolution + block_ids[first_settled] * SETTLE_BLOCK_REVOLUTIONS)
-                         if first_settled < len(block_ids) else float("inf"))
+    if first_settled < len(block_ids):
+        settle_block = block_ids[first_settled]
+        settle_revolution = float(max(0.0, sampling_start_revolution + settle_block * SETTLE_BLOCK_REVOLUTIONS))
+    else:
+        settle_block, settle_revolution = 1, float("inf")
     return {"settle_revolution": settle_revolution,
-            "settled": bool(block_ids[first_settled] <= 0) if first_settled < len(block_ids) else False,
+            "settled": bool(settle_block <= 0 and window_steady),
+            "sampling_window_steady": window_steady,
             "block_revolutions": SETTLE_BLOCK_REVOLUTIONS,
             "bands": bands}
 

@@ -329,3 +329,33 @@ def test_config_schema_accepts_the_scenes_and_rejects_a_bad_mill():
     config["mills"]["ag_mill"]["speed_fraction_of_critical"] = 0.5  # two speeds
     with pytest.raises(jsonschema.ValidationError):
         jsonschema.validate(config, schema)
+
+
+def synthetic_thermo(params: MillParameters, ke_of_revolution) -> "Thermo":
+    from liggghts_inputs.runner import THERMO_COLUMNS, Thermo
+    steps = np.arange(0, params.runup_steps + params.sampling_steps + 1, params.steps_between_frames)
+    revolution = steps / params.steps_per_revolution
+    rows = np.zeros((len(steps), len(THERMO_COLUMNS)))
+    rows[:, 0] = steps
+    rows[:, 1] = params.particle_count
+    rows[:, 2] = ke_of_revolution(revolution)
+    rows[:, 4] = 0.3 * params.radius_m
+    rows[:, 5] = -0.3 * params.radius_m
+    return Thermo(rows, loop_time_s=1.0)
+
+
+def test_settle_revolution_is_where_the_kinetic_energy_stops_changing():
+    from liggghts_inputs.runner import settle_analysis
+    params = mill()  # run-up 3 revolutions
+    ripple = lambda rev: 0.02 * np.sin(2 * np.pi * 24 * rev)  # lifters passing  # noqa: E731
+    ramp = settle_analysis(synthetic_thermo(params, lambda rev: np.minimum(rev, 1.25) + ripple(rev)), params)
+    assert ramp["settled"] and ramp["settle_revolution"] == pytest.approx(1.0, abs=0.25)
+    # Still climbing during the window: the blocks before sampling fall out of its band.
+    late = settle_analysis(synthetic_thermo(params, lambda rev: np.minimum(rev, 4.5) + ripple(rev)),
+                           params)
+    assert not late["settled"] and late["settle_revolution"] > params.runup_revolutions
+    # A jump inside the window: the two halves of the window disagree.
+    jump = settle_analysis(synthetic_thermo(params, lambda rev: 1 + (rev > 3.5) + ripple(rev)), params)
+    assert not jump["settled"] and not jump["sampling_window_steady"]
+    drifting = settle_analysis(synthetic_thermo(params, lambda rev: 1 + 0.5 * rev), params)
+    assert not drifting["settled"] and not drifting["sampling_window_steady"]
