@@ -11,7 +11,7 @@ import yaml
 from .parameters import MillParameters
 from .prepare import prepare_run_folder, run_folder_name
 from .runner import LiggghtsError, run_liggghts
-from .snapshot import draw_snapshot, load_run_parameters
+from .snapshot import draw_settle_plot, draw_snapshot, load_run_parameters
 
 
 def mill_from_arguments(args) -> MillParameters:
@@ -45,6 +45,7 @@ def main(argv=None) -> int:
     snapshot = commands.add_parser("snapshot", help="PNG of the last frame of a finished run")
     snapshot.add_argument("rundir")
     snapshot.add_argument("png")
+    snapshot.add_argument("--settle-png", help="also plot the settle check (kinetic energy, centre of mass)")
     args = parser.parse_args(argv)
     try:
         if args.command == "folder":
@@ -58,6 +59,8 @@ def main(argv=None) -> int:
                   f"settled at revolution {summary['settle_revolution']:.2f}")
         elif args.command == "snapshot":
             print(draw_snapshot(args.rundir, args.png))
+            if args.settle_png:
+                print(draw_settle_plot(args.rundir, args.settle_png))
     except (ValueError, LiggghtsError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 1

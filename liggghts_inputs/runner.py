@@ -27,8 +27,9 @@ SCREEN_NAME = "screen.liggghts"
 SUMMARY_NAME = "dem_summary.json"
 # Order of `thermo_style custom` in in.mill.template (LIGGGHTS truncates the header names).
 THERMO_COLUMNS = ("step", "atoms", "ke", "rotational_ke", "com_x", "com_y", "cpu")
-# Blocks of this fraction of a revolution smooth the lifter-passing ripple of the kinetic energy.
-SETTLE_BLOCK_REVOLUTIONS = 0.25
+# Blocks of this fraction of a revolution: long enough to average the ripple of a few lifter
+# passages (3 in the AG mill), short enough to place the end of the start-up transient.
+SETTLE_BLOCK_REVOLUTIONS = 0.125
 
 
 class LiggghtsError(RuntimeError):
@@ -69,6 +70,10 @@ def parse_log(log_path: Path) -> tuple[Thermo, list[str]]:
                 except ValueError:
                     pass  # an INFO/WARNING line inside the table
     table = np.array(rows, dtype=float).reshape(-1, len(THERMO_COLUMNS))
+    # A run repeats the last step of the previous one, recomputed at its set-up; keep that
+    # one (compute com takes the group mass at set-up, so the earlier row can be stale).
+    repeated_next = np.append(table[1:, 0] == table[:-1, 0], False)[:len(table)]
+    table = table[~repeated_next]
     return Thermo(table, loop_time), errors
 
 

@@ -1,4 +1,5 @@
-"""PNG snapshot of the charge: rocks as discs coloured by in-plane speed, shell and lifters drawn."""
+"""PNG figures of a finished run: the charge (rocks coloured by in-plane speed, shell and lifters
+drawn) and the settle check (kinetic energy and centre of mass against revolutions)."""
 from __future__ import annotations
 
 import json
@@ -15,7 +16,7 @@ from matplotlib.patches import Circle, Polygon  # noqa: E402
 from .dumpfile import last_frame  # noqa: E402
 from .geometry import shell_polygon  # noqa: E402
 from .parameters import MillParameters  # noqa: E402
-from .runner import SUMMARY_NAME  # noqa: E402
+from .runner import SUMMARY_NAME, parse_log  # noqa: E402
 
 
 def load_run_parameters(folder: str | Path) -> MillParameters:
@@ -59,6 +60,40 @@ def draw_snapshot(folder: str | Path, png_path: str | Path, dpi: int = 90) -> Pa
     figure.tight_layout()
     png_path = Path(png_path)
     png_path.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(png_path, dpi=dpi)
+    plt.close(figure)
+    return png_path
+
+
+def draw_settle_plot(folder: str | Path, png_path: str | Path, dpi: int = 90) -> Path:
+    """Kinetic energy and centre of mass per thermo line, with the settle bands and sampling window."""
+    folder = Path(folder)
+    params = load_run_parameters(folder)
+    summary = json.loads((folder / SUMMARY_NAME).read_text())
+    thermo, _ = parse_log(folder / summary["log"])
+    keep = thermo.column("step") > 0
+    revolution = thermo.column("step")[keep] / params.steps_per_revolution
+    sampling = (summary["runup_revolutions"], summary["runup_revolutions"] + summary["sampling_revolutions"])
+    figure, (top, bottom) = plt.subplots(2, 1, figsize=(6.4, 4.8), sharex=True)
+    bands = summary["settle_check"]["bands"]
+    panels = ((top, "ke", 1e-3, "kinetic energy (kJ)"),
+              (bottom, "com_x", 1.0, "centre of mass (m)"), (bottom, "com_y", 1.0, None))
+    for axes, name, scale, label in panels:
+        values = thermo.column(name)[keep] * scale
+        line, = axes.plot(revolution, values, lw=0.8, label=name.replace("com_", "centre of mass "))
+        mean, half = bands[name]["sampling_mean"] * scale, bands[name]["band_half_width"] * scale
+        axes.axhspan(mean - half, mean + half, color=line.get_color(), alpha=0.15)
+        if label:
+            axes.set_ylabel(label)
+    for axes in (top, bottom):
+        axes.axvspan(*sampling, color="0.85", zorder=0)
+        axes.axvline(summary["settle_revolution"], color="k", ls="--", lw=0.8)
+    bottom.legend(fontsize=8, loc="center right")
+    bottom.set_xlabel("shell revolutions")
+    top.set_title(f"{params.name}: settled at revolution {summary['settle_revolution']:.2f} (dashed); "
+                  "sampling window grey; bands shaded", fontsize=9)
+    figure.tight_layout()
+    png_path = Path(png_path)
     figure.savefig(png_path, dpi=dpi)
     plt.close(figure)
     return png_path

@@ -359,3 +359,15 @@ def test_settle_revolution_is_where_the_kinetic_energy_stops_changing():
     assert not jump["settled"] and not jump["sampling_window_steady"]
     drifting = settle_analysis(synthetic_thermo(params, lambda rev: 1 + 0.5 * rev), params)
     assert not drifting["settled"] and not drifting["sampling_window_steady"]
+
+
+def test_snakemake_path_and_config_path_make_the_same_run_folder(tmp_path, capsys):
+    """dem.smk passes the mill as JSON; the hash must match the one the DAG computed."""
+    from liggghts_inputs.__main__ import main
+    assert main(["folder", "--mill", "ag_mill", "--config", str(REPO / "config" / "config.yaml")]) == 0
+    from_config = capsys.readouterr().out.strip()
+    assert main(["folder", "--mill", "ag_mill", "--params-json", json.dumps(MILLS["ag_mill"])]) == 0
+    assert capsys.readouterr().out.strip() == from_config == run_folder_name(mill())
+    assert main(["prepare", "--mill", "ag_mill", "--params-json", json.dumps(dict(MILLS["ag_mill"], fill_fraction=1.0)),
+                 str(tmp_path / "bad")]) == 1
+    assert "'fill_fraction'" in capsys.readouterr().err
