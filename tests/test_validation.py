@@ -60,10 +60,15 @@ def test_small_lattice_follows_the_exact_solution(mechanism, scheme, lattice):
         assert abs(result.large_mass_drift) < 1e-12  # equal volumes: a swap moves equal masses
 
 
-def test_error_shrinks_with_M_on_the_same_lattice():
-    errors = {M: run_validation(ValidationConfig(M=M, cells_per_side=24, seed=2, n_output_intervals=10),
-                                progress=False).l1_error_mm for M in (1, 100)}
-    assert errors[100] < 0.5 * errors[1], errors
+def test_stochastic_noise_shrinks_with_M():
+    """Seed-to-seed differences of the profile are pure noise: they fall with M
+    (as 1/sqrt(M) for independent cells), so M = 1 is visibly noisier."""
+    def seed_difference(M):
+        runs = [run_validation(ValidationConfig(M=M, cells_per_side=24, seed=seed, n_output_intervals=10),
+                               progress=False).mean_size_mm for seed in (2, 3)]
+        return np.mean(np.abs(runs[0] - runs[1]))
+    noise = {M: seed_difference(M) for M in (1, 100)}
+    assert noise[100] < 0.3 * noise[1], noise
 
 
 @pytest.mark.parametrize("change, message", [

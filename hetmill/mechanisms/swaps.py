@@ -286,20 +286,21 @@ def _cell_face_rates(s, bin_position, n_bins, i, harmonic, drift, diffusivity, p
     return total
 
 
-@njit(parallel=True, cache=True)
-def _paper_choose(sizes, bin_position, n_bins, harmonic, drift, diffusivity, phi, grad,
+def _paper_choose_impl(sizes, bin_position, n_bins, harmonic, drift, diffusivity, phi, grad,
                   neighbour_start, neighbour_normal, neighbour_l_over_v, dt, p_max, clip,
-                  substep, point_substeps, choice, key):
-    """Each cell picks at most one face with one uniform draw (P_k = ⟨f_k⟩Δt/n_i).
+                  points, point_substeps, choice, key):
+    """Each cell of the listed points picks at most one face with one uniform
+    draw (P_k = ⟨f_k⟩Δt/n_i); choice is -1 where it picks none.
 
-    point_substeps[i] < 0 on the first sub-step asks for it to be computed
-    from the cells' largest Σ_k P_k. Returns the number of clipped cells."""
+    point_substeps[i] < 0 asks for n_i to be computed from the cells' largest
+    Σ_k P_k (the first sub-step). Returns the number of clipped cells."""
     n_points, n_cells = sizes.shape
     max_degree = 0
     for i in range(n_points):
         max_degree = max(max_degree, neighbour_start[i + 1] - neighbour_start[i])
-    clipped = np.zeros(n_points, dtype=np.int64)
-    for i in prange(n_points):
+    clipped = np.zeros(points.shape[0], dtype=np.int64)
+    for p in prange(points.shape[0]):  # prange is a plain range in the serial build
+        i = points[p]
         rates = np.empty(max_degree)
         if point_substeps[i] < 0:
             worst = 0.0
@@ -310,8 +311,6 @@ def _paper_choose(sizes, bin_position, n_bins, harmonic, drift, diffusivity, phi
             point_substeps[i] = 1 if clip else max(1, int(np.ceil(worst / p_max)))
         for z in range(n_cells):
             choice[i, z] = -1
-        if substep >= point_substeps[i]:
-            continue
         sub_dt = dt / point_substeps[i]
         for z in range(n_cells):
             total = _cell_face_rates(sizes[i, z], bin_position[i, z], n_bins, i, harmonic, drift, diffusivity,
@@ -319,7 +318,7 @@ def _paper_choose(sizes, bin_position, n_bins, harmonic, drift, diffusivity, phi
             scale = sub_dt
             if total * sub_dt > 1.0:  # only reachable with the volume-averaged Δt_m
                 scale = 1.0 / total
-                clipped[i] += 1
+                clipped[p] += 1
             u = uniform(key, i * n_cells + z)
             cumulative = 0.0
             for k in range(neighbour_start[i + 1] - neighbour_start[i]):
@@ -330,34 +329,43 @@ def _paper_choose(sizes, bin_position, n_bins, harmonic, drift, diffusivity, phi
     return clipped.sum()
 
 
+# Late local sub-steps touch a few points each: there the barrier of a parallel
+# region costs more than the work (it dominated on a loaded 2-core machine).
+_paper_choose_parallel = njit(parallel=True, cache=True)(_paper_choose_impl)
+_paper_choose_serial = njit(cache=True)(_paper_choose_impl)
+PARALLEL_MIN_CELLS = 50_000
+
+
 @njit(cache=True)
-def _paper_apply(sizes, carried, edges, class_start, class_edges, local_index, choice, key):
-    """Carry out the chosen swaps, one matching after another. Serial: the
-    work is a scan of 2M slots per edge, and one parallel region per matching
-    cost more in barriers than it saved (measured on the 24 × 24 lattice)."""
+def _paper_apply(sizes, carried, edges, edge_list, local_index, choice, key):
+    """Carry out the chosen swaps on the listed edges, consuming each choice.
+
+    Serial: the work is a scan of 2M slots per edge, and parallel regions per
+    matching cost more in barriers than they saved (measured on a 24 × 24
+    lattice); serial order also needs no edge colouring."""
     n_cells = sizes.shape[1]
     n_carried = carried.shape[0]
-    swaps = np.zeros(class_edges.shape[0], dtype=np.int64)
-    for colour in range(class_start.shape[0] - 1):
-        for c in range(class_start[colour], class_start[colour + 1]):
-            e = class_edges[c]
-            for side in range(2):
-                here = edges[e, side]
-                there = edges[e, 1 - side]
-                k_here = local_index[e, side]
-                for z in range(n_cells):
-                    if choice[here, z] != k_here:
-                        continue
-                    zp = int(uniform(key, (2 * e + side) * n_cells + z) * n_cells)
-                    tmp = sizes[here, z]
-                    sizes[here, z] = sizes[there, zp]
-                    sizes[there, zp] = tmp
-                    for k in range(n_carried):
-                        tmp = carried[k, here, z]
-                        carried[k, here, z] = carried[k, there, zp]
-                        carried[k, there, zp] = tmp
-                    swaps[c] += 1
-    return swaps.sum()
+    swaps = 0
+    for c in range(edge_list.shape[0]):
+        e = edge_list[c]
+        for side in range(2):
+            here = edges[e, side]
+            there = edges[e, 1 - side]
+            k_here = local_index[e, side]
+            for z in range(n_cells):
+                if choice[here, z] != k_here:
+                    continue
+                choice[here, z] = -1
+                zp = int(uniform(key, (2 * e + side) * n_cells + z) * n_cells)
+                tmp = sizes[here, z]
+                sizes[here, z] = sizes[there, zp]
+                sizes[there, zp] = tmp
+                for k in range(n_carried):
+                    tmp = carried[k, here, z]
+                    carried[k, here, z] = carried[k, there, zp]
+                    carried[k, there, zp] = tmp
+                swaps += 1
+    return swaps
 
 
 @dataclass
@@ -376,8 +384,6 @@ class PaperScheme:
     size_range: tuple
     p_max: float = 0.5
     timestep: str = "local"
-    classes: list = field(init=False)
-
     def __post_init__(self):
         if self.timestep not in ("local", "volume_average"):
             raise ValueError(f"timestep must be 'local' or 'volume_average' (got {self.timestep!r})")
@@ -387,9 +393,8 @@ class PaperScheme:
         if not (0 < lo <= hi):
             raise ValueError(f"size_range must satisfy 0 < s_lo <= s_hi (got {self.size_range})")
         g = self.graph
-        self.classes = edge_classes(g)
-        self._class_edges = np.ascontiguousarray(np.concatenate(self.classes) if self.classes else np.zeros(0, np.int64))
-        self._class_start = np.cumsum([0] + [len(c) for c in self.classes]).astype(np.int64)
+        self._all_points = np.arange(g.n_cells, dtype=np.int64)
+        self._all_edges = np.arange(g.n_edges, dtype=np.int64)
         # Neighbour lists in CSR order: the other cell, the offset to it, the
         # outward normal and l/V_i of each face of point i.
         order_edges = g.neighbour_edge
@@ -477,18 +482,25 @@ class PaperScheme:
         clip = self.timestep == "volume_average"
         swaps = 0
         clipped = 0
+        points, edge_list = self._all_points, self._all_edges
         substep = 0
         while True:
-            clipped += _paper_choose(sizes, position, phi.shape[1], harmonic, drift, diffusivity, phi, grad,
+            choose = _paper_choose_parallel if points.shape[0] * n_cells >= PARALLEL_MIN_CELLS else _paper_choose_serial
+            clipped += choose(sizes, position, phi.shape[1], harmonic, drift, diffusivity, phi, grad,
                                      self.graph.neighbour_start, self._neighbour_normal, self._neighbour_l_over_v,
-                                     dt, self.p_max, clip, substep, substeps, choice,
+                                     dt, self.p_max, clip, points, substeps, choice,
                                      step_key(self.seed, step * 65536 + substep, STREAM_SWAP))
-            swaps += _paper_apply(sizes, carried, self.graph.edges, self._class_start, self._class_edges,
-                                  self._local_index, choice, step_key(self.seed, step * 65536 + substep, STREAM_PARTNER))
+            swaps += _paper_apply(sizes, carried, self.graph.edges, edge_list, self._local_index, choice,
+                                  step_key(self.seed, step * 65536 + substep, STREAM_PARTNER))
             substep += 1
-            if substep >= substeps.max():
+            # Local sub-stepping: only the points that need more sub-steps, and
+            # the faces they touch, take the next one.
+            busy = substeps > substep
+            if not busy.any():
                 break
-            # cells moved: later sub-steps must see the bins of the cells now in each slot
+            points = np.flatnonzero(busy)
+            edge_list = np.flatnonzero(busy[self.graph.edges[:, 0]] | busy[self.graph.edges[:, 1]])
+            # cells moved: the next sub-step must see the bins of the cells now in each slot
             _, position = self.bin_positions(sizes, labels)
         return StepReport(int(substeps.max()), float(substeps.mean()), clipped / sizes.size, int(swaps))
 
