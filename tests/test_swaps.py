@@ -174,26 +174,32 @@ def two_states(kind, M, rng, equal=False):
     return state_i, state_j, bins
 
 
-@pytest.mark.parametrize("edge", ["structured", "unstructured"])
-@pytest.mark.parametrize("kind", ["bidisperse", "polydisperse"])
-@pytest.mark.parametrize("mechanism", ["segregation", "mixing"])
-@pytest.mark.parametrize("permute", [False, True])
-def test_pair_scheme_expected_flux_is_the_stated_flux(edge, kind, mechanism, permute):
-    rng = np.random.default_rng(11)
-    M, n_copies = 24, 40000
+def replicated_trial(edge, kind, mechanism, n_copies, seed, M=24):
+    """n_copies independent copies of one face between two given states, with
+    one mechanism on: the graph, the states, the bins, the inputs and the sizes."""
+    rng = np.random.default_rng(seed)
     graph = replicated_edge(n_copies, **EDGES[edge])
     state_i, state_j, bins = two_states(kind, M, rng)
     n = graph.n_cells
     grad_pk = np.tile([0.3, 1.0], (n, 1)) if mechanism == "segregation" else None
     diffusivity = np.full(n, 2e-4) if mechanism == "mixing" else None
     inputs = SwapInputs(rho_b=np.full(n, RHO_B), grad_pk=grad_pk, c0=1e-3, diffusivity=diffusivity)
-    scheme = PairScheme(graph, seed=17, permute=permute)
     sizes = np.empty((n, M))
     sizes[0::2], sizes[1::2] = state_i, state_j
+    return graph, state_i, state_j, bins, inputs, sizes
+
+
+@pytest.mark.parametrize("edge", ["structured", "unstructured"])
+@pytest.mark.parametrize("kind", ["bidisperse", "polydisperse"])
+@pytest.mark.parametrize("mechanism", ["segregation", "mixing"])
+@pytest.mark.parametrize("permute", [False, True])
+def test_pair_scheme_expected_flux_is_the_stated_flux(edge, kind, mechanism, permute):
+    graph, state_i, state_j, bins, inputs, sizes = replicated_trial(edge, kind, mechanism, 40000, seed=11)
+    scheme = PairScheme(graph, seed=17, permute=permute)
     seg, mix, bound = scheme.edge_rates(sizes, inputs)
     dt = 0.3 / bound[0]  # well inside p_max: one sub-step
     stated = pair_stated_count_flux(state_i, state_j, seg[0] * dt, mix[0] * dt, permute, bins)
-    mean, error = measured_count_flux(scheme, state_i, state_j, inputs, dt, n_copies, bins)
+    mean, error = measured_count_flux(scheme, state_i, state_j, inputs, dt, graph.n_edges, bins)
     assert np.all(np.abs(mean - stated) <= 4.5 * error + 1e-12), (mean, stated, error)
     assert np.abs(stated).max() > 10 * error.max()  # the test can see a wrong flux
 
@@ -227,18 +233,9 @@ def test_pair_segregation_flux_equals_continuum_flux_for_equal_states(edge, kind
 @pytest.mark.parametrize("kind", ["bidisperse", "polydisperse"])
 @pytest.mark.parametrize("mechanism", ["segregation", "mixing"])
 def test_paper_scheme_expected_flux_is_the_stated_flux(edge, kind, mechanism):
-    rng = np.random.default_rng(13)
-    M, n_copies = 24, 60000
-    graph = replicated_edge(n_copies, **EDGES[edge])
-    state_i, state_j, bins = two_states(kind, M, rng)
-    n = graph.n_cells
-    grad_pk = np.tile([0.3, 1.0], (n, 1)) if mechanism == "segregation" else None
-    diffusivity = np.full(n, 2e-4) if mechanism == "mixing" else None
-    inputs = SwapInputs(rho_b=np.full(n, RHO_B), grad_pk=grad_pk, c0=1e-3, diffusivity=diffusivity)
+    graph, state_i, state_j, bins, inputs, sizes = replicated_trial(edge, kind, mechanism, 60000, seed=13)
     n_bins = 2 if kind == "bidisperse" else 4
     scheme = PaperScheme(graph, seed=19, n_bins=n_bins, size_range=(0.5e-3, 2e-3 if kind != "bidisperse" else 1e-3))
-    sizes = np.empty((n, M))
-    sizes[0::2], sizes[1::2] = state_i, state_j
     fields = scheme.point_fields(sizes, inputs)
     rates = _paper_rates(scheme, sizes, fields)
     dt = 0.004 / rates.max()  # small P: partner collisions (second order) stay below the noise
