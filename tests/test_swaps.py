@@ -242,7 +242,7 @@ def test_paper_scheme_expected_flux_is_the_stated_flux(edge, kind, mechanism):
     P_i, P_j = rates[0] * dt, rates[1] * dt
     binned = np.array(bins)
     stated = paper_stated_count_flux(state_i, state_j, P_i, P_j, binned)
-    mean, error = measured_count_flux(scheme, state_i, state_j, inputs, dt, n_copies, binned)
+    mean, error = measured_count_flux(scheme, state_i, state_j, inputs, dt, graph.n_edges, binned)
     assert np.all(np.abs(mean - stated) <= 4.5 * error + 1e-12), (mean, stated, error)
     assert np.abs(stated).max() > 10 * error.max()
 
