@@ -39,7 +39,7 @@ class ValidationConfig:
     cells_per_side: int = 100     # structured: 100 × 100; unstructured: as many random points
     n_output_intervals: int = 50  # 51 evenly spaced output times over the error window
     permute_partners: bool = False
-    p_max: float = 0.5            # largest swap probability of one step (sub-steps above it)
+    p_max: float = 0.25           # largest swap probability of one step (sub-steps above it); 0.5 doubles the L1 error (README)
     dt_quantile: float = 0.9      # unstructured pair: Δt from this quantile of edge bounds, sub-steps above it
 
     def __post_init__(self):
@@ -61,6 +61,8 @@ class ValidationConfig:
             raise ValueError(f"D must be non-negative (got {self.D})")
         if self.height_m <= 0 or self.rho_b <= 0:
             raise ValueError("height_m and rho_b must be positive")
+        if not 0 < self.p_max <= 1:
+            raise ValueError(f"p_max must lie in (0, 1] (got {self.p_max})")
         if self.cells_per_side < 2:
             raise ValueError(f"the lattice is empty or degenerate (cells_per_side = {self.cells_per_side})")
         small, large = self.sizes_mm
