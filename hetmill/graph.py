@@ -87,20 +87,54 @@ class CellGraph:
 
 
 def edge_classes(graph: CellGraph) -> list[np.ndarray]:
-    """Partition the edges into matchings (no two edges of a class share a cell).
+    """Matchings (no two edges of a class share a cell) that cover every edge.
 
     The pair scheme activates one class per step, so each cell swaps with at
-    most one neighbour per step; the swap probability is then divided by the
-    probability 1/C that an edge is active. Greedy colouring, edges taken in
-    order of decreasing degree sum, gives close to the Vizing bound Δ+1 on
-    Voronoi graphs and the optimal 4 classes on a square lattice.
+    most one neighbour per step; an edge's swap probability is divided by its
+    activation probability (the fraction of classes holding it). Greedy
+    colouring, edges in order of decreasing degree sum, gives the optimal 4
+    classes on a square lattice and close to the Vizing bound Δ+1 on Voronoi
+    graphs; each class is then grown to a maximal matching, so an edge far from
+    the few high-degree cells is active in several classes (on the 10⁴-point
+    Voronoi lattice this raises the typical activation from 1/12 to about 1/3,
+    and the stable Δt with it).
     """
     n_cells = graph.n_cells
     degree = np.diff(graph.neighbour_start)
     edges = graph.edges
     order = np.argsort(-(degree[edges[:, 0]] + degree[edges[:, 1]]), kind="stable")
     colour = _greedy_colouring(edges, order, n_cells, int(degree.max(initial=0)))
-    return [np.ascontiguousarray(np.flatnonzero(colour == c)) for c in range(colour.max(initial=-1) + 1)]
+    n_classes = colour.max(initial=-1) + 1
+    membership = _grow_to_maximal_matchings(edges, order, colour, n_cells, n_classes)
+    return [np.ascontiguousarray(np.flatnonzero(membership[:, c])) for c in range(n_classes)]
+
+
+def edge_activation(graph: CellGraph, classes: list[np.ndarray]) -> np.ndarray:
+    """Probability that each edge is active in a step when one class is active per step."""
+    counts = np.zeros(graph.n_edges)
+    for members in classes:
+        counts[members] += 1
+    return counts / max(len(classes), 1)
+
+
+@njit(cache=True)
+def _grow_to_maximal_matchings(edges, order, colour, n_cells, n_classes):
+    membership = np.zeros((edges.shape[0], n_classes), dtype=np.bool_)
+    busy = np.zeros(n_cells, dtype=np.bool_)
+    for c in range(n_classes):
+        busy[:] = False
+        for e in range(edges.shape[0]):
+            if colour[e] == c:
+                membership[e, c] = True
+                busy[edges[e, 0]] = True
+                busy[edges[e, 1]] = True
+        for e in order:
+            i, j = edges[e, 0], edges[e, 1]
+            if not busy[i] and not busy[j]:
+                membership[e, c] = True
+                busy[i] = True
+                busy[j] = True
+    return membership
 
 
 @njit(cache=True)

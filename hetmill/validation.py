@@ -40,7 +40,7 @@ class ValidationConfig:
     n_output_intervals: int = 50  # 51 evenly spaced output times over the error window
     permute_partners: bool = False
     p_max: float = 0.25           # largest swap probability of one step (sub-steps above it); 0.5 doubles the L1 error (README)
-    dt_quantile: float = 0.9      # unstructured pair: Δt from this quantile of edge bounds, sub-steps above it
+    dt_quantile: float = 0.5      # unstructured: Δt from this quantile of the edge/point rate bounds; local sub-steps above it
 
     def __post_init__(self):
         if self.mechanism not in MECHANISMS:
@@ -208,11 +208,8 @@ def run_validation(config: ValidationConfig, progress: bool = True) -> Validatio
     scheme = make_scheme(config.scheme, graph, config.seed, config.M, (small, large), n_species=2,
                          p_max=config.p_max,
                          **({"permute": config.permute_partners} if config.scheme == "pair" else {}))
-    if config.scheme == "pair":
-        quantile = 1.0 if config.lattice == "structured" else config.dt_quantile
-        dt_stable = scheme.stable_dt(sizes, inputs, quantile=quantile)
-    else:
-        dt_stable = scheme.stable_dt(sizes, inputs)
+    quantile = 1.0 if config.lattice == "structured" else config.dt_quantile
+    dt_stable = scheme.stable_dt(sizes, inputs, quantile=quantile)
     window = config.window_s
     intervals = config.n_output_intervals
     steps_per_output = max(1, int(np.ceil(window / intervals / dt_stable)))

@@ -6,12 +6,12 @@ a neighbour j, together with every array the cell carries (crushing strength,
 impact factor, colour). The number of cells of each size is therefore
 conserved exactly by every step.
 
-"pair" (gradient-free). One class of an edge colouring (a matching) is active
-per step, so every cell meets at most one neighbour. Across an active edge
+"pair" (gradient-free). One class of an edge colouring (a matching, grown to a
+maximal one) is active per step, so every cell meets at most one neighbour. Across an active edge
 (i, j), cell (i, z) is paired with cell (j, π(z)) (π the identity, as in
 stacked lattices, or a fresh random permutation) and the two swap with
-probability C·[⟨(û(s_iz) − û(s_jz'))·n⟩ l/V̄ + D l/(d V̄)]·Δt, C the number of
-classes (1/C is the probability that an edge is active). In expectation this
+probability [⟨(û(s_iz) − û(s_jz'))·n⟩ l/V̄ + D l/(d V̄)]·Δt/a_e, a_e the
+probability that the edge is active (the fraction of classes holding it). In expectation this
 is a two-point flux for all sizes at once: no histogram, no gradient.
 
 "paper" (Eq. 14–16). Every cell gets a frequency per face k,
@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit, prange
 
-from hetmill.graph import CellGraph, edge_classes
+from hetmill.graph import CellGraph, edge_activation, edge_classes
 from hetmill.mechanisms.segregation import point_size_statistics, segregation_drift
 from hetmill.rng import STREAM_PARTNER, STREAM_PERMUTATION, STREAM_SWAP, mix64, step_key, uniform
 
@@ -155,6 +155,7 @@ class PairScheme:
     def __post_init__(self):
         self.classes = edge_classes(self.graph)
         g = self.graph
+        self._activation = edge_activation(g, self.classes)
         self._edge_i = g.edges[:, 0]
         self._edge_j = g.edges[:, 1]
         mean_volume = 0.5 * (g.volumes[self._edge_i] + g.volumes[self._edge_j])
@@ -170,11 +171,10 @@ class PairScheme:
         return int(order[phase])
 
     def edge_rates(self, sizes: np.ndarray, inputs: SwapInputs):
-        """Per edge, per unit time and already divided by the activation
-        probability 1/C: the segregation coefficient a (swap probability
+        """Per edge, per unit time and already divided by the edge's activation
+        probability: the segregation coefficient a (swap probability
         ⟨a (1/s_j − 1/s_i)⟩ per unit Δt), the mixing probability rate b, and
         a bound on the total rate for any pair at this edge."""
-        n_classes = len(self.classes)
         harmonic, _, smallest, largest = point_size_statistics(sizes)
         i, j = self._edge_i, self._edge_j
         seg = np.zeros(self.graph.n_edges)
@@ -184,10 +184,10 @@ class PairScheme:
             face_drift = 0.5 * (drift[i] + drift[j])
             face_harmonic = 2.0 / (1.0 / harmonic[i] + 1.0 / harmonic[j])  # s̃ of the union of both points
             normal_drift = np.einsum("ek,ek->e", face_drift, self.graph.edge_normals)
-            seg = n_classes * self._l_over_v * face_harmonic * normal_drift
+            seg = self._l_over_v * face_harmonic * normal_drift / self._activation
         if inputs.diffusivity is not None:
             face_d = 0.5 * (inputs.diffusivity[i] + inputs.diffusivity[j])
-            mix = n_classes * face_d * self._l_over_dv
+            mix = face_d * self._l_over_dv / self._activation
         inverse_span = 1.0 / np.minimum(smallest[i], smallest[j]) - 1.0 / np.maximum(largest[i], largest[j])
         bound = np.abs(seg) * inverse_span + mix
         return seg, mix, bound
@@ -460,14 +460,16 @@ class PaperScheme:
         return _max_total_rates(sizes, position, phi.shape[1], harmonic, drift, diffusivity, phi, grad,
                                 self.graph.neighbour_start, self._neighbour_normal, self._neighbour_l_over_v)
 
-    def stable_dt(self, sizes, inputs: SwapInputs, labels=None) -> float:
-        """Δt for the whole graph: min of Δt_c ("local") or its volume average (Eq. 19)."""
+    def stable_dt(self, sizes, inputs: SwapInputs, labels=None, quantile: float = 1.0) -> float:
+        """Δt for the whole graph. "local": p_max over the `quantile` of the points'
+        largest rates (1.0: the min of Δt_c, no sub-steps at the start; below 1 the
+        few fastest points sub-step locally). "volume_average": Eq. 19's Δt_m."""
         dt_c = self.critical_dt(sizes, inputs, labels)
         finite = np.isfinite(dt_c)
         if not finite.any():
             return np.inf
         if self.timestep == "local":
-            return float(dt_c[finite].min())
+            return float(self.p_max / np.quantile(self.p_max / dt_c[finite], quantile))
         v = self.graph.volumes[finite]
         return float(np.sum(dt_c[finite] * v) / np.sum(v))
 
