@@ -1,0 +1,354 @@
+"""Time-averaged continuum fields of a DEM slab of a rotating mill.
+
+Definitions (SI; the slab is periodic along z with thickness L_z, so the 2-D
+kernel phi (kernel.py, integral 1 over x-y) divided by L_z is a 3-D density):
+
+    rho_b    = < sum_p m_p phi_p > / L_z                    bulk density
+    nu       = < sum_p V_p phi_p > / L_z,  V_p = 4/3 pi r_p^3  solid fraction
+    vbar     = < sum_p m_p v_p phi_p > / < sum_p m_p phi_p >   (in-plane, mass-weighted)
+    dv_p     = v_p - vbar(r_p)      vbar interpolated at the particle (second pass)
+    sigma^k  = < sum_p m_p dv_p dv_p phi_p > / L_z           kinetic stress (compression +)
+    v'^2     = < sum_p m_p |dv_p|^2 phi_p > / (2 < sum_p m_p phi_p >)   (in-plane: x, y)
+    p_k      = (sigma^k_xx + sigma^k_yy) / 2 = rho_b v'^2    kinetic pressure
+    sigma^c  = < sum_p W_p phi_p > / L_z                     contact stress (compression +)
+    p_c      = (sigma^c_xx + sigma^c_yy) / 2,   P = p_k + p_c
+    |gamma_dot| = sqrt(2 D':D'),  D' the in-plane deviatoric part of the strain rate
+             = sqrt((dvx/dx - dvy/dy)^2 + (dvx/dy + dvy/dx)^2)  (0 for rigid rotation,
+               G for simple shear vx = G y)
+    I        = |gamma_dot| sbar sqrt(rho_m / P)              inertial number (sbar = mean DEM
+               diameter; 0 where P <= 0)
+    D        = l s^{3/2} |gamma_dot|^{1/2} (P / rho_m)^{1/4}  Eq. 9 (SPEC section 3), a map only:
+               the solver recomputes it with its own local sizes s
+<.> is the mean over the frames of the sampling window. Pressures are in-plane
+means, consistently for the kinetic and the contact part.
+
+Per-atom virial. LIGGGHTS `compute stress/atom` gives S_ab = -[m v_a v_b + W_ab]
+per atom in pressure*volume units, with the sign of minus the pressure
+(S_xx < 0 in compression). The contact part used here is W = -S when the
+compute was restricted to the pair term (`stress/atom NULL pair` or `virial`),
+or W = -S - m v v when it also holds the kinetic term (`ke`, the default with no
+keyword): set `stress_includes_kinetic`. Walls (fix wall/gran) do not enter
+the per-atom virial, so the contact stress is low within a grain or two of
+the shell: documented, not corrected.
+"""
+from __future__ import annotations
+
+import logging
+import tempfile
+from dataclasses import dataclass, fields as dataclass_fields
+from pathlib import Path
+from typing import Iterable
+
+import numpy as np
+
+from .dump import STRESS_COLUMNS, Frame
+from .kernel import Accumulator, Grid, interpolate
+
+log = logging.getLogger(__name__)
+
+#: Columns a frame must have (names as in the LIGGGHTS dump).
+REQUIRED_COLUMNS = ("x", "y", "vx", "vy", "radius", "mass") + STRESS_COLUMNS
+
+#: Units of every array and scalar of the fields file (also written to the VTK file).
+UNITS = {
+    "x": "m", "y": "m",
+    "rho_b": "kg/m^3", "solid_fraction": "1",
+    "velocity_x": "m/s", "velocity_y": "m/s", "fluctuating_velocity": "m/s",
+    "kinetic_pressure": "Pa", "contact_pressure": "Pa", "pressure": "Pa",
+    "shear_rate": "1/s", "inertial_number": "1",
+    "grad_pk_x": "Pa/m", "grad_pk_y": "Pa/m", "mask": "bool",
+    "kinetic_stress_xx": "Pa", "kinetic_stress_yy": "Pa", "kinetic_stress_xy": "Pa",
+    "contact_stress_xx": "Pa", "contact_stress_yy": "Pa", "contact_stress_xy": "Pa",
+    "contact_stress_zz": "Pa", "diffusivity": "m^2/s",
+    "rho_m": "kg/m^3", "mean_diameter": "m", "mill_radius": "m", "omega": "rad/s",
+    "slab_thickness": "m", "charge_mass": "kg", "kernel_width": "m",
+    "mask_solid_fraction": "1", "diffusivity_l": "1", "diffusivity_size": "m",
+    "n_frames": "1", "first_timestep": "1", "last_timestep": "1",
+}
+
+
+@dataclass(frozen=True)
+class MillSlab:
+    """What the dump does not say: the mill and material of the DEM run (SI)."""
+
+    mill_radius: float
+    slab_thickness: float
+    omega: float  # rad/s, + is counter-clockwise seen from +z
+    rho_m: float
+
+    def __post_init__(self):
+        for name in ("mill_radius", "slab_thickness", "rho_m"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a positive number, got {value!r}")
+        if not np.isfinite(self.omega):
+            raise ValueError(f"omega must be finite, got {self.omega!r}")
+
+
+@dataclass(frozen=True)
+class CoarseGrainParams:
+    """Coarse-graining choices (the config section `coarse_grain`)."""
+
+    kernel_width_diameters: float = 1.0  # Gaussian width W in mean DEM diameters
+    grid_spacing_m: float | None = None  # None: W / 2
+    mask_solid_fraction: float = 0.05  # charge = cells with nu above this
+    stress_includes_kinetic: bool = False  # see the module docstring
+    diffusivity_l: float = 10.0  # l of Eq. 9 for the D map (paper section 4 calibration)
+    diffusivity_size_m: float | None = None  # s of Eq. 9 for the D map; None: mean DEM diameter
+
+    def __post_init__(self):
+        if not self.kernel_width_diameters > 0:
+            raise ValueError(f"kernel_width_diameters must be > 0, got {self.kernel_width_diameters}")
+        if self.grid_spacing_m is not None and not self.grid_spacing_m > 0:
+            raise ValueError(f"grid_spacing_m must be > 0, got {self.grid_spacing_m}")
+        if not 0 <= self.mask_solid_fraction < 1:
+            raise ValueError(f"mask_solid_fraction must be in [0, 1), got {self.mask_solid_fraction}")
+
+
+@dataclass
+class Fields:
+    """The fields file: arrays (ny, nx) on cell centres x (nx,), y (ny,); SI (see UNITS)."""
+
+    x: np.ndarray
+    y: np.ndarray
+    rho_b: np.ndarray
+    solid_fraction: np.ndarray
+    velocity_x: np.ndarray
+    velocity_y: np.ndarray
+    fluctuating_velocity: np.ndarray
+    kinetic_pressure: np.ndarray
+    contact_pressure: np.ndarray
+    pressure: np.ndarray
+    shear_rate: np.ndarray
+    inertial_number: np.ndarray
+    grad_pk_x: np.ndarray
+    grad_pk_y: np.ndarray
+    mask: np.ndarray
+    rho_m: float
+    mean_diameter: float
+    mill_radius: float
+    omega: float
+    slab_thickness: float
+    charge_mass: float
+    kernel_width: float
+    # Beyond the downstream contract (optional when loading):
+    kinetic_stress_xx: np.ndarray | None = None
+    kinetic_stress_yy: np.ndarray | None = None
+    kinetic_stress_xy: np.ndarray | None = None
+    contact_stress_xx: np.ndarray | None = None
+    contact_stress_yy: np.ndarray | None = None
+    contact_stress_xy: np.ndarray | None = None
+    contact_stress_zz: np.ndarray | None = None
+    diffusivity: np.ndarray | None = None
+    mask_solid_fraction: float | None = None
+    diffusivity_l: float | None = None
+    diffusivity_size: float | None = None
+    n_frames: int | None = None
+    first_timestep: int | None = None
+    last_timestep: int | None = None
+
+    @property
+    def grid_spacing(self) -> float:
+        return float(self.x[1] - self.x[0])
+
+    def names(self, kind: str) -> list[str]:
+        """Names of the 'grid' arrays (ny, nx) or the 'scalar' values that are set."""
+        out = []
+        for f in dataclass_fields(self):
+            value = getattr(self, f.name)
+            if value is None or f.name in ("x", "y"):
+                continue
+            is_grid = isinstance(value, np.ndarray) and value.ndim == 2
+            if (kind == "grid") == is_grid:
+                out.append(f.name)
+        return out
+
+
+#: Keys the downstream stages rely on (docs/coarse_grain.md); the rest is optional.
+CONTRACT_KEYS = (
+    "x", "y", "rho_b", "solid_fraction", "velocity_x", "velocity_y", "fluctuating_velocity",
+    "kinetic_pressure", "contact_pressure", "pressure", "shear_rate", "inertial_number",
+    "grad_pk_x", "grad_pk_y", "mask",
+    "rho_m", "mean_diameter", "mill_radius", "omega", "slab_thickness", "charge_mass", "kernel_width",
+)
+
+
+def save_fields(fields_: Fields, path: str | Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    data = {f.name: getattr(fields_, f.name) for f in dataclass_fields(Fields)
+            if getattr(fields_, f.name) is not None}
+    np.savez_compressed(path, **data)
+    return path
+
+
+def load_fields(path: str | Path) -> Fields:
+    """Read a fields.npz; ValueError naming the file and the missing or misshaped key."""
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"fields file {path} does not exist")
+    with np.load(path) as data:
+        missing = [k for k in CONTRACT_KEYS if k not in data.files]
+        if missing:
+            raise ValueError(f"{path}: missing key(s) {missing}")
+        values = {}
+        for f in dataclass_fields(Fields):
+            if f.name not in data.files:
+                continue
+            value = data[f.name]
+            values[f.name] = value.item() if value.ndim == 0 else value
+    shape = (len(values["y"]), len(values["x"]))
+    for name, value in values.items():
+        if isinstance(value, np.ndarray) and name not in ("x", "y") and value.shape != shape:
+            raise ValueError(f"{path}: {name} has shape {value.shape}, expected (ny, nx) = {shape}")
+    values["mask"] = values["mask"].astype(bool)
+    return Fields(**values)
+
+
+def _stress_virial(frame: Frame, stress_includes_kinetic: bool, mass, vx, vy) -> np.ndarray:
+    """Per-atom contact virial W (n, 4): xx, yy, xy, zz, compression positive (Pa m^3)."""
+    s = [frame[c] for c in STRESS_COLUMNS]  # xx yy zz xy xz yz
+    virial = np.column_stack([-s[0], -s[1], -s[3], -s[2]])
+    if stress_includes_kinetic:
+        vz = frame["vz"]
+        virial[:, 0] -= mass * vx * vx
+        virial[:, 1] -= mass * vy * vy
+        virial[:, 2] -= mass * vx * vy
+        virial[:, 3] -= mass * vz * vz
+    return virial
+
+
+def _check_frame(frame: Frame, stress_includes_kinetic: bool) -> None:
+    needed = REQUIRED_COLUMNS + (("vz",) if stress_includes_kinetic else ())
+    missing = [c for c in needed if c not in frame.columns]
+    if missing:
+        raise ValueError(f"{frame.source}: timestep {frame.timestep} lacks column(s) {missing}")
+
+
+def coarse_grain(frames: Iterable[Frame], slab: MillSlab, params: CoarseGrainParams = CoarseGrainParams(),
+                 mean_diameter: float | None = None, progress=None) -> Fields:
+    """Two passes over the frames of the sampling window -> time-averaged Fields.
+
+    Pass 1 accumulates mass, momentum, volume and contact virial and spills the
+    particles' (x, y, vx, vy, m) to a temporary binary file; pass 2 reads that
+    back and accumulates the kinetic stress of the velocity relative to the
+    pass-1 mean field interpolated at each particle. `mean_diameter` (m):
+    None takes the number mean of 2 r over the first frame. `progress(k)` is
+    called after each frame of pass 1 and 2 (k counts both passes).
+    """
+    frames = iter(frames)
+    first = next(frames, None)
+    if first is None:
+        raise ValueError("no frame in the sampling window: nothing to coarse-grain")
+    _check_frame(first, params.stress_includes_kinetic)
+    if mean_diameter is None:
+        mean_diameter = 2.0 * float(np.mean(first["radius"]))
+    if not mean_diameter > 0:
+        raise ValueError(f"mean particle diameter must be positive, got {mean_diameter}")
+    width = params.kernel_width_diameters * mean_diameter
+    h = params.grid_spacing_m if params.grid_spacing_m is not None else 0.5 * width
+    grid = Grid.covering(slab.mill_radius + 3.0 * width + h, h)
+    first_pass = Accumulator(grid, width, n_weights=8)  # m, m vx, m vy, V, Wxx, Wyy, Wxy, Wzz
+
+    n_frames = 0
+    total_mass = 0.0
+    particle_counts = []
+    timesteps = []
+    with tempfile.TemporaryFile() as spill:
+        for frame in _chain(first, frames):
+            _check_frame(frame, params.stress_includes_kinetic)
+            x, y, vx, vy, m = (frame[c] for c in ("x", "y", "vx", "vy", "mass"))
+            volume = (4.0 / 3.0) * np.pi * frame["radius"] ** 3
+            weights = np.empty((x.size, 8))
+            weights[:, 0] = m
+            weights[:, 1] = m * vx
+            weights[:, 2] = m * vy
+            weights[:, 3] = volume
+            weights[:, 4:8] = _stress_virial(frame, params.stress_includes_kinetic, m, vx, vy)
+            first_pass.add(x, y, weights)
+            spill.write(np.stack([x, y, vx, vy, m]).tobytes())
+            particle_counts.append(x.size)
+            timesteps.append(frame.timestep)
+            total_mass += float(m.sum())
+            n_frames += 1
+            if progress is not None:
+                progress(n_frames)
+        sums = first_pass.total() / (n_frames * slab.slab_thickness)
+        rho_b = sums[0]
+        occupied = rho_b > 0
+        velocity_x = np.divide(sums[1], rho_b, out=np.zeros_like(rho_b), where=occupied)
+        velocity_y = np.divide(sums[2], rho_b, out=np.zeros_like(rho_b), where=occupied)
+
+        second_pass = Accumulator(grid, width, n_weights=3)  # m dvx dvx, m dvy dvy, m dvx dvy
+        spill.seek(0)
+        for k, count in enumerate(particle_counts):
+            x, y, vx, vy, m = np.fromfile(spill, dtype=np.float64, count=5 * count).reshape(5, count)
+            dvx = vx - interpolate(grid, velocity_x, x, y)
+            dvy = vy - interpolate(grid, velocity_y, x, y)
+            second_pass.add(x, y, np.column_stack([m * dvx * dvx, m * dvy * dvy, m * dvx * dvy]))
+            if progress is not None:
+                progress(n_frames + k + 1)
+    kinetic = second_pass.total() / (n_frames * slab.slab_thickness)
+
+    outside = first_pass.outside
+    if outside:
+        log.warning("%d particle positions (over all frames) lie outside the grid "
+                    "(beyond the shell by more than 3 kernel widths) and were left out", outside)
+    return _derived_fields(grid, slab, params, mean_diameter, width, rho_b, sums[3],
+                           velocity_x, velocity_y, kinetic, sums[4:8],
+                           charge_mass=total_mass / n_frames, n_frames=n_frames,
+                           timesteps=(timesteps[0], timesteps[-1]))
+
+
+def _chain(first, rest):
+    yield first
+    yield from rest
+
+
+def shear_rate(x: np.ndarray, y: np.ndarray, velocity_x: np.ndarray, velocity_y: np.ndarray) -> np.ndarray:
+    """|gamma_dot| = sqrt(2 D':D') of the in-plane deviatoric strain rate (central differences)."""
+    dvx_dy, dvx_dx = np.gradient(velocity_x, y, x)
+    dvy_dy, dvy_dx = np.gradient(velocity_y, y, x)
+    return np.sqrt((dvx_dx - dvy_dy) ** 2 + (dvx_dy + dvy_dx) ** 2)
+
+
+def diffusivity_eq9(shear_rate_: np.ndarray, pressure: np.ndarray, rho_m: float, size: float,
+                    l: float) -> np.ndarray:
+    """Eq. 9, D = l s^2 |gamma_dot| / sqrt(I) = l s^{3/2} |gamma_dot|^{1/2} (P/rho_m)^{1/4};
+    0 where P <= 0 (no contact network, no diffusivity defined)."""
+    positive = np.clip(pressure, 0.0, None)
+    return l * size ** 1.5 * np.sqrt(shear_rate_) * (positive / rho_m) ** 0.25
+
+
+def _derived_fields(grid, slab, params, mean_diameter, width, rho_b, volume_density,
+                    velocity_x, velocity_y, kinetic, contact, charge_mass, n_frames, timesteps) -> Fields:
+    x, y = grid.x, grid.y
+    occupied = rho_b > 0
+    fluct2 = np.divide(0.5 * (kinetic[0] + kinetic[1]), rho_b, out=np.zeros_like(rho_b), where=occupied)
+    kinetic_pressure = 0.5 * (kinetic[0] + kinetic[1])
+    contact_pressure = 0.5 * (contact[0] + contact[1])
+    pressure = kinetic_pressure + contact_pressure
+    gamma_dot = shear_rate(x, y, velocity_x, velocity_y)
+    positive = pressure > 0
+    inertial = np.zeros_like(pressure)
+    inertial[positive] = gamma_dot[positive] * mean_diameter * np.sqrt(slab.rho_m / pressure[positive])
+    grad_pk_y, grad_pk_x = np.gradient(kinetic_pressure, y, x)
+    solid_fraction = volume_density
+    size = params.diffusivity_size_m if params.diffusivity_size_m is not None else mean_diameter
+    return Fields(
+        x=x, y=y, rho_b=rho_b, solid_fraction=solid_fraction,
+        velocity_x=velocity_x, velocity_y=velocity_y, fluctuating_velocity=np.sqrt(fluct2),
+        kinetic_pressure=kinetic_pressure, contact_pressure=contact_pressure, pressure=pressure,
+        shear_rate=gamma_dot, inertial_number=inertial, grad_pk_x=grad_pk_x, grad_pk_y=grad_pk_y,
+        mask=solid_fraction > params.mask_solid_fraction,
+        rho_m=float(slab.rho_m), mean_diameter=float(mean_diameter), mill_radius=float(slab.mill_radius),
+        omega=float(slab.omega), slab_thickness=float(slab.slab_thickness),
+        charge_mass=float(charge_mass), kernel_width=float(width),
+        kinetic_stress_xx=kinetic[0], kinetic_stress_yy=kinetic[1], kinetic_stress_xy=kinetic[2],
+        contact_stress_xx=contact[0], contact_stress_yy=contact[1], contact_stress_xy=contact[2],
+        contact_stress_zz=contact[3],
+        diffusivity=diffusivity_eq9(gamma_dot, pressure, slab.rho_m, size, params.diffusivity_l),
+        mask_solid_fraction=float(params.mask_solid_fraction), diffusivity_l=float(params.diffusivity_l),
+        diffusivity_size=float(size), n_frames=int(n_frames),
+        first_timestep=int(timesteps[0]), last_timestep=int(timesteps[1]),
+    )
