@@ -53,7 +53,7 @@ REQUIRED_COLUMNS = ("x", "y", "vx", "vy", "radius", "mass") + STRESS_COLUMNS
 UNITS = {
     "x": "m", "y": "m",
     "rho_b": "kg/m^3", "solid_fraction": "1",
-    "velocity_x": "m/s", "velocity_y": "m/s", "fluctuating_velocity": "m/s",
+    "velocity_x": "m/s", "velocity_y": "m/s", "velocity": "m/s", "fluctuating_velocity": "m/s",
     "kinetic_pressure": "Pa", "contact_pressure": "Pa", "pressure": "Pa",
     "shear_rate": "1/s", "inertial_number": "1",
     "grad_pk_x": "Pa/m", "grad_pk_y": "Pa/m", "mask": "bool",

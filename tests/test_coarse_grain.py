@@ -2,14 +2,17 @@
 from __future__ import annotations
 
 import gzip
+import json
 
 import numpy as np
 import pytest
 
-from coarse_grain import (CONTRACT_KEYS, CoarseGrainParams, Frame, MillSlab, coarse_grain,
+from coarse_grain import (CONTRACT_KEYS, UNITS, CoarseGrainParams, Frame, MillSlab, coarse_grain,
                           iter_frames, load_fields, save_fields, write_dump)
+from coarse_grain.cli import main
 from coarse_grain.dump import STRESS_COLUMNS
 from coarse_grain.kernel import Accumulator, Grid
+from coarse_grain.vtk_io import read_vti
 
 RADIUS = 0.5  # m, mill radius
 DIAMETER = 0.02  # m, particle diameter = lattice spacing (simple cubic packing)
@@ -288,3 +291,46 @@ def test_malformed_header_and_missing_column(tmp_path):
     path.write_text("".join(lines))
     with pytest.raises(ValueError, match=r"bad\.dump:9: dump has no column\(s\) \['c_stress\[7\]'\]"):
         list(iter_frames(path, columns=["x", "c_stress[7]"]))
+
+
+# ---------------------------------------------------------------- outputs and CLI
+
+def write_summary(path, **overrides):
+    summary = {"radius_m": RADIUS, "slab_thickness_m": SLAB, "omega_rad_s": 2.0, "rho_m_kg_m3": RHO_M,
+               "mean_particle_diameter_m": DIAMETER, "timestep_s": 1e-4, "sampling_start_s": 0.2,
+               "sampling_end_s": 0.4, "frame_interval_s": 0.1}
+    summary.update(overrides)
+    path.write_text(json.dumps({k: v for k, v in summary.items() if v is not None}))
+    return path
+
+
+def test_cli_writes_fields_vti_and_maps(tmp_path):
+    path = tmp_path / "particles.dump"
+    write_frames(path, frames(rigid_rotation(2.0), n_frames=5))  # timesteps 1000..5000
+    summary = write_summary(tmp_path / "dem_summary.json")
+    out = tmp_path / "fields"
+    assert main([str(path), "--summary", str(summary), "--out", str(out),
+                 "--kernel-width-diameters", "1.5", "--grid-spacing-m", "0.01"]) == 0
+    record = json.loads((out / "run.json").read_text())
+    # the sampling window 0.2-0.4 s at dt = 1e-4 s is timesteps 2000..4000: three frames
+    assert record["n_frames"] == 3 and record["first_timestep"] == 2000
+    fields_ = load_fields(out / "fields.npz")
+    assert fields_.kernel_width == pytest.approx(1.5 * DIAMETER)
+    for name in ["velocity", "fluctuating_velocity", "kinetic_pressure", "diffusivity",
+                 "shear_rate", "pressure"]:
+        assert (out / f"{name}.png").stat().st_size > 10_000
+    arrays, scalars, units = read_vti(out / "fields.vti")
+    for name in fields_.names("grid"):
+        np.testing.assert_allclose(arrays[name], getattr(fields_, name))
+        assert units[name] == UNITS[name]
+    np.testing.assert_allclose(arrays["velocity"][..., 1], fields_.velocity_y)
+    assert scalars["charge_mass"] == pytest.approx(fields_.charge_mass)
+    assert units["kinetic_pressure"] == "Pa" and units["velocity"] == "m/s"
+
+
+def test_cli_names_a_missing_summary_key(tmp_path, capsys):
+    path = tmp_path / "particles.dump"
+    write_frames(path, frames(rigid_rotation(2.0), n_frames=1))
+    summary = write_summary(tmp_path / "dem_summary.json", omega_rad_s=None)
+    assert main([str(path), "--summary", str(summary), "--out", str(tmp_path / "o")]) == 2
+    assert "lacks key(s) ['omega_rad_s']" in capsys.readouterr().err

@@ -1,0 +1,93 @@
+"""The fields as a VTK image (.vti) that ParaView opens.
+
+Points are the cell centres (a 2-D image, one point layer at z = 0); every
+(ny, nx) field is a point-data array of its own name, the mean velocity is
+also the 3-component vector `velocity` (for glyphs and stream tracers), the
+scalars are one-value field-data arrays, and the field-data string array
+`units` lists "name: unit" for every array and scalar (SI).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import vtk
+from vtk.util import numpy_support
+
+from .fields import UNITS, Fields
+
+
+def _array(name: str, values: np.ndarray):
+    flat = np.ascontiguousarray(values.reshape(values.shape[0] * values.shape[1], -1)
+                                if values.ndim == 3 else values.ravel())
+    if flat.dtype == bool:
+        flat = flat.astype(np.uint8)
+    array = numpy_support.numpy_to_vtk(flat, deep=True)
+    array.SetName(name)
+    return array
+
+
+def write_vti(fields_: Fields, path: str | Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    nx, ny = len(fields_.x), len(fields_.y)
+    h = fields_.grid_spacing
+    image = vtk.vtkImageData()
+    image.SetDimensions(nx, ny, 1)
+    image.SetOrigin(float(fields_.x[0]), float(fields_.y[0]), 0.0)
+    image.SetSpacing(h, h, h)
+    point_data = image.GetPointData()
+    # VTK image points run x fastest, then y: the C order of a (ny, nx) array.
+    for name in fields_.names("grid"):
+        point_data.AddArray(_array(name, getattr(fields_, name)))
+    velocity = np.stack([fields_.velocity_x, fields_.velocity_y, np.zeros_like(fields_.velocity_x)], axis=-1)
+    point_data.AddArray(_array("velocity", velocity))
+    point_data.SetActiveScalars("rho_b")
+    point_data.SetActiveVectors("velocity")
+    field_data = image.GetFieldData()
+    for name in fields_.names("scalar"):
+        scalar = vtk.vtkDoubleArray()
+        scalar.SetName(name)
+        scalar.InsertNextValue(float(getattr(fields_, name)))
+        field_data.AddArray(scalar)
+    units = vtk.vtkStringArray()
+    units.SetName("units")
+    for name in ["x", "y", "velocity"] + fields_.names("grid") + fields_.names("scalar"):
+        units.InsertNextValue(f"{name}: {UNITS[name]}")
+    field_data.AddArray(units)
+    writer = vtk.vtkXMLImageDataWriter()
+    writer.SetFileName(str(path))
+    writer.SetInputData(image)
+    writer.SetDataModeToAppended()
+    writer.SetCompressorTypeToZLib()
+    if writer.Write() != 1:
+        raise OSError(f"VTK could not write {path}")
+    return path
+
+
+def read_vti(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, float], dict[str, str]]:
+    """(point arrays reshaped (ny, nx[, 3]), field-data scalars, units) of a .vti written here."""
+    reader = vtk.vtkXMLImageDataReader()
+    reader.SetFileName(str(path))
+    reader.Update()
+    image = reader.GetOutput()
+    nx, ny, _ = image.GetDimensions()
+    if nx * ny == 0:
+        raise ValueError(f"{path}: not a readable VTK image")
+    point_data = image.GetPointData()
+    arrays = {}
+    for k in range(point_data.GetNumberOfArrays()):
+        array = point_data.GetArray(k)
+        values = numpy_support.vtk_to_numpy(array)
+        arrays[array.GetName()] = values.reshape((ny, nx) + values.shape[1:])
+    field_data = image.GetFieldData()
+    scalars, units = {}, {}
+    for k in range(field_data.GetNumberOfArrays()):
+        array = field_data.GetAbstractArray(k)
+        if array.GetName() == "units":
+            for j in range(array.GetNumberOfValues()):
+                name, unit = array.GetValue(j).split(": ", 1)
+                units[name] = unit
+        else:
+            scalars[array.GetName()] = array.GetValue(0)
+    return arrays, scalars, units
