@@ -1,0 +1,56 @@
+# Coarse-graining of a DEM run into continuum fields (coarse_grain package, docs/coarse_grain.md).
+# The output folder is keyed by the DEM run ({mill}-{demhash}, made by workflow/rules/dem.smk)
+# and by the hash of the `coarse_grain` config section only, so a solver change re-uses it.
+from hetmill.provenance import params_hash
+
+COARSE_GRAIN = config["coarse_grain"]
+COARSE_GRAIN_HASH = params_hash(COARSE_GRAIN)
+FIELD_MAPS = ["velocity", "fluctuating_velocity", "kinetic_pressure", "diffusivity",
+              "shear_rate", "pressure"]
+
+
+def fields_folder(mill, demhash):
+    """Fields folder of a DEM run, for downstream rules: <results>/fields/<mill>-<demhash>-<cghash>."""
+    return f"{RESULTS}/fields/{mill}-{demhash}-{COARSE_GRAIN_HASH}"
+
+
+def coarse_grain_options(wildcards):
+    c = COARSE_GRAIN
+    options = [f"--kernel-width-diameters {c['kernel_width_diameters']}",
+               f"--mask-solid-fraction {c['mask_solid_fraction']}",
+               f"--diffusivity-l {c['diffusivity_l']}"]
+    if c.get("grid_spacing_m") is not None:
+        options.append(f"--grid-spacing-m {c['grid_spacing_m']}")
+    if c.get("diffusivity_size_m") is not None:
+        options.append(f"--diffusivity-size-m {c['diffusivity_size_m']}")
+    return " ".join(options)
+
+
+rule coarse_grain:
+    input:
+        dump=f"{RESULTS}/dem/{{mill}}-{{demhash}}/dump/particles.dump",
+        summary=f"{RESULTS}/dem/{{mill}}-{{demhash}}/dem_summary.json",
+    output:
+        fields=f"{RESULTS}/fields/{{mill}}-{{demhash}}-{{cghash}}/fields.npz",
+        vti=f"{RESULTS}/fields/{{mill}}-{{demhash}}-{{cghash}}/fields.vti",
+        run=f"{RESULTS}/fields/{{mill}}-{{demhash}}-{{cghash}}/run.json",
+        maps=expand(f"{RESULTS}/fields/{{{{mill}}}}-{{{{demhash}}}}-{{{{cghash}}}}/{{name}}.png",
+                    name=FIELD_MAPS),
+    wildcard_constraints:
+        mill=r"[A-Za-z0-9_]+",
+        demhash=r"[0-9a-f]{8}",
+        cghash=COARSE_GRAIN_HASH,
+    params:
+        options=coarse_grain_options,
+        out=lambda wildcards, output: Path(output.fields).parent,
+    log:
+        f"{RESULTS}/logs/fields/{{mill}}-{{demhash}}-{{cghash}}.log",
+    benchmark:
+        f"{RESULTS}/benchmarks/fields/{{mill}}-{{demhash}}-{{cghash}}.tsv"
+    threads: 2
+    resources:
+        mem_mb=2000,
+        runtime=20,
+    shell:
+        "NUMBA_NUM_THREADS={threads} {PYTHON} -m coarse_grain {input.dump} --summary {input.summary} "
+        "--out {params.out} {params.options} > {log} 2>&1"
