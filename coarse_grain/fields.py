@@ -247,8 +247,10 @@ def coarse_grain(frames: Iterable[Frame], slab: MillSlab, params: CoarseGrainPar
         raise ValueError(f"mean particle diameter must be positive, got {mean_diameter}")
     width = params.kernel_width_diameters * mean_diameter
     h = params.grid_spacing_m if params.grid_spacing_m is not None else 0.5 * width
-    grid = Grid.covering(slab.mill_radius + 3.0 * width + h, h)
-    first_pass = Accumulator(grid, width, n_weights=8)  # m, m vx, m vy, V, Wxx, Wyy, Wxy, Wzz
+    grid = Grid.covering(slab.mill_radius + h, h)
+    inside_shell = grid.disc(slab.mill_radius)
+    # m, m vx, m vy, V, Wxx, Wyy, Wxy, Wzz
+    first_pass = Accumulator(grid, width, n_weights=8, domain=inside_shell)
 
     n_frames = 0
     total_mass = 0.0
@@ -279,7 +281,8 @@ def coarse_grain(frames: Iterable[Frame], slab: MillSlab, params: CoarseGrainPar
         velocity_x = np.divide(sums[1], rho_b, out=np.zeros_like(rho_b), where=occupied)
         velocity_y = np.divide(sums[2], rho_b, out=np.zeros_like(rho_b), where=occupied)
 
-        second_pass = Accumulator(grid, width, n_weights=3)  # m dvx dvx, m dvy dvy, m dvx dvy
+        # m dvx dvx, m dvy dvy, m dvx dvy
+        second_pass = Accumulator(grid, width, n_weights=3, domain=inside_shell)
         spill.seek(0)
         for k, count in enumerate(particle_counts):
             x, y, vx, vy, m = np.fromfile(spill, dtype=np.float64, count=5 * count).reshape(5, count)
@@ -292,8 +295,8 @@ def coarse_grain(frames: Iterable[Frame], slab: MillSlab, params: CoarseGrainPar
 
     outside = first_pass.outside
     if outside:
-        log.warning("%d particle positions (over all frames) lie outside the grid "
-                    "(beyond the shell by more than 3 kernel widths) and were left out", outside)
+        log.warning("%d particle positions (over all frames) lie more than 3 kernel widths "
+                    "outside the shell and were left out", outside)
     return _derived_fields(grid, slab, params, mean_diameter, width, rho_b, sums[3],
                            velocity_x, velocity_y, kinetic, sums[4:8],
                            charge_mass=total_mass / n_frames, n_frames=n_frames,
@@ -305,10 +308,28 @@ def _chain(first, rest):
     yield from rest
 
 
-def shear_rate(x: np.ndarray, y: np.ndarray, velocity_x: np.ndarray, velocity_y: np.ndarray) -> np.ndarray:
-    """|gamma_dot| = sqrt(2 D':D') of the in-plane deviatoric strain rate (central differences)."""
-    dvx_dy, dvx_dx = np.gradient(velocity_x, y, x)
-    dvy_dy, dvy_dx = np.gradient(velocity_y, y, x)
+def gradient(field_: np.ndarray, domain: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """(d/dx, d/dy) of a cell-centred field by differences that stay inside `domain`:
+    central where both neighbours are inside, one-sided where one is, 0 where none is
+    (so the empty cells beyond the shell do not make a spurious jump)."""
+    def along(axis):
+        f = np.moveaxis(field_, axis, 0)
+        d = np.moveaxis(domain, axis, 0)
+        out = np.zeros_like(f)
+        inside = d[1:-1]
+        has_lo, has_hi = d[:-2] & inside, d[2:] & inside
+        out[1:-1] = np.where(has_lo & has_hi, (f[2:] - f[:-2]) / (2 * h),
+                             np.where(has_hi, (f[2:] - f[1:-1]) / h,
+                                      np.where(has_lo, (f[1:-1] - f[:-2]) / h, 0.0)))
+        out[1:-1][~inside] = 0.0
+        return np.moveaxis(out, 0, axis)
+    return along(1), along(0)
+
+
+def shear_rate(velocity_x: np.ndarray, velocity_y: np.ndarray, domain: np.ndarray, h: float) -> np.ndarray:
+    """|gamma_dot| = sqrt(2 D':D') of the in-plane deviatoric strain rate."""
+    dvx_dx, dvx_dy = gradient(velocity_x, domain, h)
+    dvy_dx, dvy_dy = gradient(velocity_y, domain, h)
     return np.sqrt((dvx_dx - dvy_dy) ** 2 + (dvx_dy + dvy_dx) ** 2)
 
 
@@ -328,11 +349,12 @@ def _derived_fields(grid, slab, params, mean_diameter, width, rho_b, volume_dens
     kinetic_pressure = 0.5 * (kinetic[0] + kinetic[1])
     contact_pressure = 0.5 * (contact[0] + contact[1])
     pressure = kinetic_pressure + contact_pressure
-    gamma_dot = shear_rate(x, y, velocity_x, velocity_y)
+    # differences only between cells holding material (inside the shell, rho_b > 0)
+    gamma_dot = shear_rate(velocity_x, velocity_y, occupied, grid.h)
     positive = pressure > 0
     inertial = np.zeros_like(pressure)
     inertial[positive] = gamma_dot[positive] * mean_diameter * np.sqrt(slab.rho_m / pressure[positive])
-    grad_pk_y, grad_pk_x = np.gradient(kinetic_pressure, y, x)
+    grad_pk_x, grad_pk_y = gradient(kinetic_pressure, occupied, grid.h)
     solid_fraction = volume_density
     size = params.diffusivity_size_m if params.diffusivity_size_m is not None else mean_diameter
     return Fields(

@@ -5,8 +5,11 @@ w_k * phi(r - r_p) with the 2-D Gaussian phi = exp(-|r|^2 / 2 W^2), cut off at
 |r| = 3 W and normalised on the grid itself: the sampled weights of one
 particle sum to 1 / h^2, so the grid integral of every deposited quantity
 equals the sum over particles exactly (mass is conserved to round-off,
-whatever W/h). The cost is linear in the particle count: each particle
-touches the (2 ceil(3W/h) + 1)^2 cells of its stencil.
+whatever W/h). Only cells of the domain (inside the shell) receive weight and
+the normalisation runs over those, so a particle at the wall keeps all its
+mass inside the mill instead of smearing it through the shell. The cost is
+linear in the particle count: each particle touches the
+(2 ceil(3W/h) + 1)^2 cells of its stencil.
 
 Threads: the particles are split into N_CHUNKS fixed chunks, each with its
 own accumulation grid, summed in chunk order afterwards, so the result does
@@ -25,7 +28,7 @@ CUTOFF_WIDTHS = 3.0
 
 
 @njit(cache=True)
-def _deposit_range(x, y, weights, start, end, x0, y0, h, nx, ny, width, grid):
+def _deposit_range(x, y, weights, start, end, x0, y0, h, nx, ny, width, domain, grid):
     """Deposit particles start..end-1 onto grid (ny, nx, n_weights); return #outside."""
     cutoff2 = (CUTOFF_WIDTHS * width) ** 2
     half = int(np.ceil(CUTOFF_WIDTHS * width / h))
@@ -59,7 +62,7 @@ def _deposit_range(x, y, weights, start, end, x0, y0, h, nx, ny, width, grid):
         total = 0.0
         for j in range(j_hi - j_lo + 1):
             for i in range(i_hi - i_lo + 1):
-                if dx2[i] + dy2[j] <= cutoff2:
+                if dx2[i] + dy2[j] <= cutoff2 and domain[j_lo + j, i_lo + i]:
                     total += ex[i] * ey[j]
         if total == 0.0:
             outside += 1
@@ -67,7 +70,7 @@ def _deposit_range(x, y, weights, start, end, x0, y0, h, nx, ny, width, grid):
         scale = 1.0 / (total * h * h)
         for j in range(j_hi - j_lo + 1):
             for i in range(i_hi - i_lo + 1):
-                if dx2[i] + dy2[j] <= cutoff2:
+                if dx2[i] + dy2[j] <= cutoff2 and domain[j_lo + j, i_lo + i]:
                     phi = ex[i] * ey[j] * scale
                     for k in range(n_weights):
                         grid[j_lo + j, i_lo + i, k] += weights[p, k] * phi
@@ -75,7 +78,7 @@ def _deposit_range(x, y, weights, start, end, x0, y0, h, nx, ny, width, grid):
 
 
 @njit(parallel=True, cache=True)
-def _deposit_chunks(x, y, weights, x0, y0, h, nx, ny, width, partial_grids):
+def _deposit_chunks(x, y, weights, x0, y0, h, nx, ny, width, domain, partial_grids):
     n = x.size
     n_chunks = partial_grids.shape[0]
     outside = np.zeros(n_chunks, dtype=np.int64)
@@ -83,7 +86,7 @@ def _deposit_chunks(x, y, weights, x0, y0, h, nx, ny, width, partial_grids):
         start = (c * n) // n_chunks
         end = ((c + 1) * n) // n_chunks
         outside[c] = _deposit_range(x, y, weights, start, end, x0, y0, h, nx, ny, width,
-                                    partial_grids[c])
+                                    domain, partial_grids[c])
     return outside.sum()
 
 
@@ -111,11 +114,19 @@ class Grid:
     def cell_area(self) -> float:
         return self.h * self.h
 
+    def disc(self, radius: float) -> np.ndarray:
+        """(ny, nx) bool: cell centres within `radius` of the origin."""
+        xx, yy = np.meshgrid(self.x, self.y)
+        return np.hypot(xx, yy) <= radius
+
 
 class Accumulator:
-    """Running kernel sums of n_weights per-particle quantities over many frames."""
+    """Running kernel sums of n_weights per-particle quantities over many frames.
 
-    def __init__(self, grid: Grid, width: float, n_weights: int):
+    `domain` (ny, nx) bool: the cells that may receive weight (default: all).
+    """
+
+    def __init__(self, grid: Grid, width: float, n_weights: int, domain: np.ndarray | None = None):
         if not width > 0:
             raise ValueError(f"kernel width must be positive, got {width}")
         if grid.h > width:
@@ -123,6 +134,11 @@ class Accumulator:
                              "the kernel would not be resolved")
         self.grid = grid
         self.width = float(width)
+        if domain is None:
+            domain = np.ones((grid.ny, grid.nx), dtype=bool)
+        if domain.shape != (grid.ny, grid.nx):
+            raise ValueError(f"domain shape {domain.shape} is not the grid's {(grid.ny, grid.nx)}")
+        self.domain = np.ascontiguousarray(domain, dtype=np.bool_)
         self.partial = np.zeros((N_CHUNKS, grid.ny, grid.nx, n_weights))
         self.outside = 0
 
@@ -134,7 +150,7 @@ class Accumulator:
         self.outside += int(_deposit_chunks(np.ascontiguousarray(x, dtype=np.float64),
                                             np.ascontiguousarray(y, dtype=np.float64),
                                             weights, g.x0, g.y0, g.h, g.nx, g.ny, self.width,
-                                            self.partial))
+                                            self.domain, self.partial))
 
     def total(self) -> np.ndarray:
         """Summed grids, shape (n_weights, ny, nx), in fixed chunk order."""

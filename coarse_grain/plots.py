@@ -11,7 +11,7 @@ import numpy as np  # noqa: E402
 
 from .fields import Fields  # noqa: E402
 
-ARROWS_ACROSS = 28  # quiver arrows across the mill diameter
+ARROWS_ACROSS = 20  # quiver arrows across the mill diameter
 
 
 def _map(fields_: Fields, values: np.ndarray, title: str, unit: str, path: Path, cmap="viridis",
@@ -28,8 +28,8 @@ def _map(fields_: Fields, values: np.ndarray, title: str, unit: str, path: Path,
     mesh = ax.pcolormesh(fields_.x, fields_.y, shown, shading="nearest", cmap=cmap, norm=norm)
     fig.colorbar(mesh, ax=ax, label=unit)
     if arrows:
-        step = max(1, int(round(len(fields_.x) / ARROWS_ACROSS * 2 * fields_.mill_radius
-                                / (fields_.x[-1] - fields_.x[0]))))
+        cells_across = 2 * fields_.mill_radius / fields_.grid_spacing
+        step = max(1, int(round(cells_across / ARROWS_ACROSS)))
         sl = (slice(step // 2, None, step), slice(step // 2, None, step))
         xx, yy = np.meshgrid(fields_.x, fields_.y)
         keep = fields_.mask[sl]

@@ -114,7 +114,7 @@ def test_uniform_packing_recovers_solid_fraction_and_density():
     xx, yy = np.meshgrid(f.x, f.y)
     r = np.hypot(xx, yy)
     assert f.mask[core].all()
-    assert not f.mask[r > RADIUS + 2 * f.kernel_width].any()
+    assert not f.mask[r > RADIUS].any()
 
 
 def test_kernel_integrates_to_one_and_mass_is_conserved():
@@ -142,6 +142,16 @@ def test_kernel_integrates_to_one_and_mass_is_conserved():
     assert var == pytest.approx(width ** 2, rel=0.05)
     # cut off at 3 W
     assert phi[np.hypot(xx - x[0], yy - y[0]) > 3 * width + 1e-12].max() == 0.0
+
+
+def test_particles_at_the_shell_keep_their_mass_inside():
+    grid = Grid.covering(0.3, 0.004)
+    inside = grid.disc(0.25)
+    acc = Accumulator(grid, 0.006, n_weights=1, domain=inside)
+    acc.add(np.array([0.248, 0.0]), np.array([0.0, -0.249]), np.array([[1.0], [2.0]]))
+    phi = acc.total()[0]
+    assert phi.sum() * grid.cell_area == pytest.approx(3.0, rel=1e-12)
+    assert phi[~inside].max() == 0.0 and phi[inside].max() > 0
 
 
 def test_charge_mass_and_density_integral_agree():

@@ -1,0 +1,89 @@
+"""Coarse-graining of a real LIGGGHTS run: the small test mill of config/config.yaml.
+
+Runs the DEM stage (liggghts_inputs, ~10 s serial) and the coarse-graining CLI
+function on its dump. Until the DEM stage (branch `dem`) is merged this module
+is skipped by the importorskip below.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from coarse_grain import CoarseGrainParams, coarse_grain, iter_frames, load_fields
+from coarse_grain.cli import read_summary, run, sampling_timesteps
+from coarse_grain.fields import REQUIRED_COLUMNS, MillSlab
+
+liggghts_inputs = pytest.importorskip("liggghts_inputs.runner", reason="needs the DEM stage (branch dem)")
+from liggghts_inputs import MillParameters, prepare_run_folder, run_liggghts  # noqa: E402
+
+pytestmark = pytest.mark.liggghts
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def test_mill(tmp_path_factory):
+    config = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
+    params = MillParameters.from_config("test_mill", config["mills"]["test_mill"])
+    folder = prepare_run_folder(params, tmp_path_factory.mktemp("dem") / "test_mill")
+    run_liggghts(folder, params, threads=1, show_progress=False)
+    dump, summary = folder / "dump" / "particles.dump", folder / "dem_summary.json"
+    record = run(dump, summary, folder / "fields", CoarseGrainParams(), plots=False)
+    return dump, summary, record, load_fields(folder / "fields" / "fields.npz")
+
+
+def test_density_integrates_to_the_charge_mass(test_mill):
+    _, summary_path, record, fields = test_mill
+    summary = read_summary(summary_path)
+    cell_volume = fields.grid_spacing ** 2 * fields.slab_thickness
+    # the DEM stage's own sum of the particle masses (first frame, its own reader)
+    assert (fields.rho_b.sum() * cell_volume / summary["total_particle_mass_kg"]
+            == pytest.approx(1.0, abs=0.02))
+    # and almost all of it lies in the charge mask
+    assert (fields.rho_b[fields.mask].sum() * cell_volume / fields.charge_mass) > 0.95
+    assert record["n_frames"] >= 10
+    assert 0.3 < fields.solid_fraction.max() < 0.74  # a granular packing, not a gas or an overlap
+
+
+def test_passive_region_moves_with_the_shell(test_mill):
+    """The layer of rocks against the shell, lower half, rising side (-120 to 0 degrees), turns
+    with the shell: its mean velocity is that of the coarse-grained rigid rotation omega x r
+    of the same rocks (same kernel, so the one-sided kernel at the wall cancels). The test
+    mill is only ~5 rocks deep and shears beyond that layer (measured: 0.89 of the shell in
+    the first half diameter, 0.82 at one diameter, 0.66 at two), so the band is thin and the
+    bound allows the slip at the lifters."""
+    dump, summary_path, _, fields = test_mill
+    summary = read_summary(summary_path)
+    omega = fields.omega
+    slab = MillSlab(fields.mill_radius, fields.slab_thickness, omega, fields.rho_m)
+
+    def rigid(frames):
+        for frame in frames:
+            frame.columns["vx"] = -omega * frame["y"]
+            frame.columns["vy"] = omega * frame["x"]
+            yield frame
+
+    reference = coarse_grain(rigid(iter_frames(dump, REQUIRED_COLUMNS, sampling_timesteps(summary))),
+                             slab, CoarseGrainParams(), fields.mean_diameter)
+    xx, yy = np.meshgrid(fields.x, fields.y)
+    r = np.hypot(xx, yy)
+    angle = np.degrees(np.arctan2(yy, xx))
+    band = ((r > fields.mill_radius - 0.5 * fields.mean_diameter) & (angle > -120) & (angle < 0)
+            & fields.mask)
+    assert band.sum() > 10
+
+    def tangential(vx, vy):
+        return (xx * vy - yy * vx) / np.maximum(r, 1e-12)
+
+    def turning(region):
+        """Angular momentum of the charge in `region` over that of the rigid rotation."""
+        moving = tangential(fields.velocity_x, fields.velocity_y) * r
+        shell = tangential(reference.velocity_x, reference.velocity_y) * r
+        return (fields.rho_b * moving)[region].sum() / (fields.rho_b * shell)[region].sum()
+
+    assert 0.85 < turning(band) < 1.05
+    # the rest of the charge does not: the cascade on top flows back down
+    upper = fields.mask & (r < fields.mill_radius - 3 * fields.mean_diameter) & (yy > -0.02)
+    assert turning(upper) < 0.5
