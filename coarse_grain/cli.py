@@ -16,7 +16,8 @@ from hetmill.progress import Progress
 from hetmill.provenance import write_run_json
 
 from .dump import iter_frames
-from .fields import REQUIRED_COLUMNS, CoarseGrainParams, MillSlab, coarse_grain, save_fields
+from .fields import (REQUIRED_COLUMNS, CoarseGrainParams, MillSlab, coarse_grain, mask_mass_fraction,
+                     save_fields)
 from .plots import plot_maps
 from .vtk_io import write_vti
 
@@ -90,6 +91,7 @@ def run(dump: str | Path, summary_path: str | Path, out: str | Path,
         "grid": {"nx": len(fields_.x), "ny": len(fields_.y), "spacing_m": fields_.grid_spacing},
         "kernel_width_m": fields_.kernel_width, "mean_diameter_m": fields_.mean_diameter,
         "charge_mass_kg": fields_.charge_mass, "summary_total_particle_mass_kg": summary_mass,
+        "mask_mass_fraction": mask_mass_fraction(fields_),
         "coarse_grain_wall_time_s": coarse_grain_s, "total_wall_time_s": time.perf_counter() - start,
         "outputs": ["fields.npz", "fields.vti"] + figures,
     }

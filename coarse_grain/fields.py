@@ -374,3 +374,11 @@ def _derived_fields(grid, slab, params, mean_diameter, width, rho_b, volume_dens
         diffusivity_size=float(size), n_frames=int(n_frames),
         first_timestep=int(timesteps[0]), last_timestep=int(timesteps[1]),
     )
+
+
+
+def mask_mass_fraction(fields_: Fields) -> float:
+    """Fraction of the slab's mass that lies in the charge mask (the rest is the sparse
+    flight or the kernel's edge; the boundary flux itself needs the stream function)."""
+    total = float(fields_.rho_b.sum())
+    return float(fields_.rho_b[fields_.mask].sum()) / total if total else 0.0

@@ -4,6 +4,7 @@ from __future__ import annotations
 import gzip
 import json
 
+import numba
 import numpy as np
 import pytest
 
@@ -152,6 +153,20 @@ def test_particles_at_the_shell_keep_their_mass_inside():
     phi = acc.total()[0]
     assert phi.sum() * grid.cell_area == pytest.approx(3.0, rel=1e-12)
     assert phi[~inside].max() == 0.0 and phi[inside].max() > 0
+
+
+def test_result_does_not_depend_on_the_thread_count():
+    frame_list = frames(rigid_rotation(1.0), n_frames=2, noise_std=0.1)
+    before = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        one = coarse_grain(frame_list, SLAB_INFO, PARAMS)
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+        many = coarse_grain(frame_list, SLAB_INFO, PARAMS)
+    finally:
+        numba.set_num_threads(before)
+    for name in one.names("grid"):
+        np.testing.assert_array_equal(getattr(one, name), getattr(many, name))
 
 
 def test_charge_mass_and_density_integral_agree():

@@ -41,8 +41,8 @@ def test_density_integrates_to_the_charge_mass(test_mill):
     # the DEM stage's own sum of the particle masses (first frame, its own reader)
     assert (fields.rho_b.sum() * cell_volume / summary["total_particle_mass_kg"]
             == pytest.approx(1.0, abs=0.02))
-    # and almost all of it lies in the charge mask
-    assert (fields.rho_b[fields.mask].sum() * cell_volume / fields.charge_mass) > 0.95
+    # and almost all of it lies in the charge mask (measured 0.98 at nu > 0.05)
+    assert record["mask_mass_fraction"] > 0.95
     assert record["n_frames"] >= 10
     assert 0.3 < fields.solid_fraction.max() < 0.74  # a granular packing, not a gas or an overlap
 
