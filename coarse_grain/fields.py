@@ -12,6 +12,7 @@ kernel phi (kernel.py, integral 1 over x-y) divided by L_z is a 3-D density):
     p_k      = (sigma^k_xx + sigma^k_yy) / 2 = rho_b v'^2    kinetic pressure
     sigma^c  = < sum_p W_p phi_p > / L_z                     contact stress (compression +)
     p_c      = (sigma^c_xx + sigma^c_yy) / 2,   P = p_k + p_c
+    mask     = nu > threshold: its largest connected piece, holes filled (charge_mask)
     |gamma_dot| = sqrt(2 D':D'),  D' the in-plane deviatoric part of the strain rate
              = sqrt((dvx/dx - dvy/dy)^2 + (dvx/dy + dvy/dx)^2)  (0 for rigid rotation,
                G for simple shear vx = G y)
@@ -40,6 +41,7 @@ from pathlib import Path
 from typing import Iterable
 
 import numpy as np
+from scipy import ndimage
 
 from .dump import STRESS_COLUMNS, Frame
 from .kernel import Accumulator, Grid, interpolate
@@ -91,7 +93,7 @@ class CoarseGrainParams:
 
     kernel_width_diameters: float = 1.0  # Gaussian width W in mean DEM diameters
     grid_spacing_m: float | None = None  # None: W / 2
-    mask_solid_fraction: float = 0.05  # charge = cells with nu above this
+    mask_solid_fraction: float = 0.01  # charge = cells with nu above this (see charge_mask)
     stress_includes_kinetic: bool = False  # see the module docstring
     diffusivity_l: float = 10.0  # l of Eq. 9 for the D map (paper section 4 calibration)
     diffusivity_size_m: float | None = None  # s of Eq. 9 for the D map; None: mean DEM diameter
@@ -362,7 +364,7 @@ def _derived_fields(grid, slab, params, mean_diameter, width, rho_b, volume_dens
         velocity_x=velocity_x, velocity_y=velocity_y, fluctuating_velocity=np.sqrt(fluct2),
         kinetic_pressure=kinetic_pressure, contact_pressure=contact_pressure, pressure=pressure,
         shear_rate=gamma_dot, inertial_number=inertial, grad_pk_x=grad_pk_x, grad_pk_y=grad_pk_y,
-        mask=solid_fraction > params.mask_solid_fraction,
+        mask=charge_mask(solid_fraction, params.mask_solid_fraction),
         rho_m=float(slab.rho_m), mean_diameter=float(mean_diameter), mill_radius=float(slab.mill_radius),
         omega=float(slab.omega), slab_thickness=float(slab.slab_thickness),
         charge_mass=float(charge_mass), kernel_width=float(width),
@@ -375,6 +377,19 @@ def _derived_fields(grid, slab, params, mean_diameter, width, rho_b, volume_dens
         first_timestep=int(timesteps[0]), last_timestep=int(timesteps[1]),
     )
 
+
+
+def charge_mask(solid_fraction: np.ndarray, threshold: float) -> np.ndarray:
+    """Cells with nu > threshold, reduced to the largest connected piece with its holes
+    filled: one simply connected charge domain (the stream function needs that), where
+    the sparse core of a cataracting flight or a few empty cells do not punch holes."""
+    above = solid_fraction > threshold
+    labels, count = ndimage.label(above)
+    if count == 0:
+        return above
+    sizes = ndimage.sum_labels(above, labels, index=np.arange(1, count + 1))
+    largest = labels == 1 + int(np.argmax(sizes))
+    return ndimage.binary_fill_holes(largest)
 
 
 def mask_mass_fraction(fields_: Fields) -> float:

@@ -12,6 +12,7 @@ from coarse_grain import (CONTRACT_KEYS, UNITS, CoarseGrainParams, Frame, MillSl
                           iter_frames, load_fields, save_fields, write_dump)
 from coarse_grain.cli import main
 from coarse_grain.dump import STRESS_COLUMNS
+from coarse_grain.fields import charge_mask
 from coarse_grain.kernel import Accumulator, Grid
 from coarse_grain.vtk_io import read_vti
 
@@ -116,6 +117,16 @@ def test_uniform_packing_recovers_solid_fraction_and_density():
     r = np.hypot(xx, yy)
     assert f.mask[core].all()
     assert not f.mask[r > RADIUS].any()
+
+
+def test_charge_mask_is_one_piece_without_holes():
+    nu = np.zeros((40, 40))
+    nu[5:30, 5:30] = 0.5  # the charge ...
+    nu[12:16, 12:16] = 0.001  # ... with a sparse core (a flight) inside it
+    nu[35:38, 35:38] = 0.5  # and a speck elsewhere
+    mask = charge_mask(nu, 0.01)
+    assert mask[5:30, 5:30].all()
+    assert mask.sum() == 25 * 25
 
 
 def test_kernel_integrates_to_one_and_mass_is_conserved():
