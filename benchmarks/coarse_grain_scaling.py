@@ -46,7 +46,7 @@ def synthetic_frame(rng, n, timestep):
 def main(counts=(3_000, 10_000, 30_000, 100_000, 300_000), n_frames=4, repeats=3):
     rng = np.random.default_rng(1)
     slab = MillSlab(mill_radius=RADIUS, slab_thickness=0.3, omega=1.4, rho_m=2500)
-    # a fixed grid (AG mill, W = 0.13 m, h = 0.065 m) so that only the particle count varies
+    # a fixed grid (AG mill: W = 0.13 m, h = 0.065 m) so that only the particle count varies
     params = CoarseGrainParams(kernel_width_diameters=1.0, grid_spacing_m=0.065)
     rows = []
     coarse_grain([synthetic_frame(rng, 100, 1)], slab, params, mean_diameter=0.13)  # compile
@@ -64,12 +64,13 @@ def main(counts=(3_000, 10_000, 30_000, 100_000, 300_000), n_frames=4, repeats=3
                     pass
                 parse.append((time.perf_counter() - start) / n_frames)
                 start = time.perf_counter()
-                coarse_grain(frames, slab, params, mean_diameter=0.13)
+                fields = coarse_grain(frames, slab, params, mean_diameter=0.13)
                 kernel.append((time.perf_counter() - start) / n_frames)
         rows.append({"particles": n, "frames": n_frames, "dump_mb_per_frame": size_mb / n_frames,
                      "parse_s_per_frame": float(np.median(parse)),
                      "coarse_grain_s_per_frame": float(np.median(kernel)),
-                     "numba_threads": numba.get_num_threads(), "repeats": repeats})
+                     "grid_nx": len(fields.x), "numba_threads": numba.get_num_threads(),
+                     "repeats": repeats})
         print(rows[-1])
     table = pd.DataFrame(rows)
     table.to_csv(HERE / "coarse_grain_scaling.csv", index=False)
@@ -80,7 +81,8 @@ def main(counts=(3_000, 10_000, 30_000, 100_000, 300_000), n_frames=4, repeats=3
     ax.loglog(table.particles, ref, "k:", label="linear")
     ax.set_xlabel("particles per frame")
     ax.set_ylabel("seconds per frame (median)")
-    ax.set_title(f"coarse_grain cost, {numba.get_num_threads()} threads, 105x105 grid, W/h = 2", fontsize=9)
+    n = table.grid_nx.iloc[0]
+    ax.set_title(f"coarse_grain cost, {numba.get_num_threads()} threads, {n}x{n} grid, W/h = 2", fontsize=9)
     ax.legend()
     fig.tight_layout()
     fig.savefig(HERE / "coarse_grain_scaling.png")
