@@ -53,7 +53,7 @@ def sampling_timesteps(summary: dict) -> tuple[int | None, int | None]:
             None if end is None else int(round(end / dt)))
 
 
-def run(dump: str | Path, summary_path: str | Path, out: str | Path,
+def run(dump: str | Path | list, summary_path: str | Path, out: str | Path,
         params: CoarseGrainParams = CoarseGrainParams(), plots: bool = True) -> dict:
     """Coarse-grain a DEM dump into `out`; returns the run record (also run.json)."""
     summary = read_summary(summary_path)
@@ -84,7 +84,8 @@ def run(dump: str | Path, summary_path: str | Path, out: str | Path,
     record = {
         "stage": "coarse_grain",
         "params": {k: getattr(params, k) for k in params.__dataclass_fields__},
-        "dump": str(dump), "summary": str(summary_path),
+        "dump": [str(p) for p in dump] if isinstance(dump, list) else str(dump),
+        "summary": str(summary_path),
         "mill": summary.get("mill"), "timestep_window": list(window),
         "n_frames": fields_.n_frames, "first_timestep": fields_.first_timestep,
         "last_timestep": fields_.last_timestep,
@@ -101,7 +102,8 @@ def run(dump: str | Path, summary_path: str | Path, out: str | Path,
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m coarse_grain", description=__doc__.splitlines()[0])
-    parser.add_argument("dump", help="LIGGGHTS dump custom file (.gz ok) or a quoted glob of per-frame files")
+    parser.add_argument("dump", nargs="+",
+                        help="LIGGGHTS dump custom file (.gz ok), per-frame files, or a quoted glob of them")
     parser.add_argument("--summary", required=True, help="dem_summary.json of the DEM run")
     parser.add_argument("--out", required=True, help="output folder")
     defaults = CoarseGrainParams()
@@ -128,7 +130,8 @@ def main(argv=None) -> int:
                                    stress_includes_kinetic=args.stress_includes_kinetic,
                                    diffusivity_l=args.diffusivity_l,
                                    diffusivity_size_m=args.diffusivity_size_m)
-        record = run(args.dump, args.summary, args.out, params, plots=not args.no_plots)
+        dump = args.dump[0] if len(args.dump) == 1 else args.dump
+        record = run(dump, args.summary, args.out, params, plots=not args.no_plots)
     except ValueError as error:
         print(f"coarse_grain: error: {error}", file=sys.stderr)
         return 2

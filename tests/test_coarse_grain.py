@@ -364,6 +364,16 @@ def test_cli_writes_fields_vti_and_maps(tmp_path):
     assert units["kinetic_pressure"] == "Pa" and units["velocity"] == "m/s"
 
 
+def test_cli_takes_per_frame_files(tmp_path):
+    paths = []
+    for frame in frames(rigid_rotation(2.0), n_frames=4):
+        paths.append(str(tmp_path / f"dump{frame.timestep}.liggghts"))
+        write_dump(paths[-1], frame.timestep, frame.box, frame.columns)
+    summary = write_summary(tmp_path / "dem_summary.json")
+    assert main(paths[::-1] + ["--summary", str(summary), "--out", str(tmp_path / "o"), "--no-plots"]) == 0
+    assert json.loads((tmp_path / "o" / "run.json").read_text())["n_frames"] == 3
+
+
 def test_cli_names_a_missing_summary_key(tmp_path, capsys):
     path = tmp_path / "particles.dump"
     write_frames(path, frames(rigid_rotation(2.0), n_frames=1))
