@@ -9,9 +9,10 @@ FIELD_MAPS = ["velocity", "fluctuating_velocity", "kinetic_pressure", "diffusivi
               "shear_rate", "pressure"]
 
 
-def fields_folder(mill, demhash):
-    """Fields folder of a DEM run, for downstream rules: <results>/fields/<mill>-<demhash>-<cghash>."""
-    return f"{RESULTS}/fields/{mill}-{demhash}-{COARSE_GRAIN_HASH}"
+def fields_folder(dem_run):
+    """Fields folder of the DEM run folder name `dem_run` = "<mill>-<demhash>" (for downstream
+    rules): <results>/fields/<mill>-<demhash>-<cghash>."""
+    return f"{RESULTS}/fields/{dem_run}-{COARSE_GRAIN_HASH}"
 
 
 def coarse_grain_options(wildcards):
