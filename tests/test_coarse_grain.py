@@ -7,6 +7,8 @@ import json
 import numba
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from coarse_grain import (CONTRACT_KEYS, UNITS, CoarseGrainParams, Frame, MillSlab, coarse_grain,
                           iter_frames, load_fields, save_fields, write_dump)
@@ -154,6 +156,21 @@ def test_kernel_integrates_to_one_and_mass_is_conserved():
     assert var == pytest.approx(width ** 2, rel=0.05)
     # cut off at 3 W
     assert phi[np.hypot(xx - x[0], yy - y[0]) > 3 * width + 1e-12].max() == 0.0
+
+
+@settings(max_examples=25, deadline=None)
+@given(width_cells=st.floats(1.0, 6.0), n=st.integers(1, 300), seed=st.integers(0, 10_000),
+       radius=st.floats(0.1, 0.29))
+def test_mass_is_conserved_for_any_width_spacing_and_shell(width_cells, n, seed, radius):
+    rng = np.random.default_rng(seed)
+    grid = Grid.covering(0.3, 0.01)
+    r = radius * np.sqrt(rng.uniform(size=n))
+    theta = rng.uniform(0, 2 * np.pi, size=n)
+    mass = rng.uniform(0.1, 1.0, size=n)
+    acc = Accumulator(grid, width_cells * grid.h, n_weights=1, domain=grid.disc(radius))
+    acc.add(r * np.cos(theta), r * np.sin(theta), mass[:, None])
+    assert acc.outside == 0
+    assert acc.total()[0].sum() * grid.cell_area == pytest.approx(mass.sum(), rel=1e-12)
 
 
 def test_particles_at_the_shell_keep_their_mass_inside():
