@@ -6,7 +6,8 @@ kernel phi (kernel.py, integral 1 over x-y) divided by L_z is a 3-D density):
     rho_b    = < sum_p m_p phi_p > / L_z                    bulk density
     nu       = < sum_p V_p phi_p > / L_z,  V_p = 4/3 pi r_p^3  solid fraction
     vbar     = < sum_p m_p v_p phi_p > / < sum_p m_p phi_p >   (in-plane, mass-weighted)
-    dv_p     = v_p - vbar(r_p)      vbar interpolated at the particle (second pass)
+    dv_p     = v_p - vbar(r_p)      vbar interpolated at the particle (second pass), bilinear
+               over the cells holding material (kernel.interpolate)
     sigma^k  = < sum_p m_p dv_p dv_p phi_p > / L_z           kinetic stress (compression +)
     v'^2     = < sum_p m_p |dv_p|^2 phi_p > / (2 < sum_p m_p phi_p >)   (in-plane: x, y)
     p_k      = (sigma^k_xx + sigma^k_yy) / 2 = rho_b v'^2    kinetic pressure
@@ -34,6 +35,7 @@ the shell: documented, not corrected.
 """
 from __future__ import annotations
 
+import itertools
 import logging
 import tempfile
 from dataclasses import dataclass, fields as dataclass_fields
@@ -259,7 +261,7 @@ def coarse_grain(frames: Iterable[Frame], slab: MillSlab, params: CoarseGrainPar
     particle_counts = []
     timesteps = []
     with tempfile.TemporaryFile() as spill:
-        for frame in _chain(first, frames):
+        for frame in itertools.chain([first], frames):
             _check_frame(frame, params.stress_includes_kinetic)
             x, y, vx, vy, m = (frame[c] for c in ("x", "y", "vx", "vy", "mass"))
             volume = (4.0 / 3.0) * np.pi * frame["radius"] ** 3
@@ -286,28 +288,30 @@ def coarse_grain(frames: Iterable[Frame], slab: MillSlab, params: CoarseGrainPar
         # m dvx dvx, m dvy dvy, m dvx dvy
         second_pass = Accumulator(grid, width, n_weights=3, domain=inside_shell)
         spill.seek(0)
+        not_interpolated = 0
         for k, count in enumerate(particle_counts):
             x, y, vx, vy, m = np.fromfile(spill, dtype=np.float64, count=5 * count).reshape(5, count)
-            dvx = vx - interpolate(grid, velocity_x, x, y)
-            dvy = vy - interpolate(grid, velocity_y, x, y)
+            dvx = vx - interpolate(grid, velocity_x, occupied, x, y)
+            dvy = vy - interpolate(grid, velocity_y, occupied, x, y)
+            unplaced = np.isnan(dvx)
+            if unplaced.any():  # no occupied cell around it: no mean flow to compare with
+                not_interpolated += int(unplaced.sum())
+                dvx[unplaced] = dvy[unplaced] = 0.0
             second_pass.add(x, y, np.column_stack([m * dvx * dvx, m * dvy * dvy, m * dvx * dvy]))
             if progress is not None:
                 progress(n_frames + k + 1)
     kinetic = second_pass.total() / (n_frames * slab.slab_thickness)
 
-    outside = first_pass.outside
-    if outside:
+    if first_pass.outside:
         log.warning("%d particle positions (over all frames) lie more than 3 kernel widths "
-                    "outside the shell and were left out", outside)
+                    "outside the shell and were left out", first_pass.outside)
+    if not_interpolated:
+        log.warning("%d particle positions (over all frames) had no occupied cell around them "
+                    "and count as without fluctuation", not_interpolated)
     return _derived_fields(grid, slab, params, mean_diameter, width, rho_b, sums[3],
                            velocity_x, velocity_y, kinetic, sums[4:8],
                            charge_mass=total_mass / n_frames, n_frames=n_frames,
                            timesteps=(timesteps[0], timesteps[-1]))
-
-
-def _chain(first, rest):
-    yield first
-    yield from rest
 
 
 def gradient(field_: np.ndarray, domain: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:

@@ -161,7 +161,7 @@ class Accumulator:
 
 
 @njit(cache=True)
-def _bilinear(field, x0, y0, h, x, y):
+def _bilinear(field, occupied, x0, y0, h, x, y):
     ny, nx = field.shape
     out = np.empty(x.size)
     for p in range(x.size):
@@ -172,14 +172,25 @@ def _bilinear(field, x0, y0, h, x, y):
         j = int(fy)
         tx = fx - i
         ty = fy - j
-        out[p] = ((1 - tx) * (1 - ty) * field[j, i] + tx * (1 - ty) * field[j, i + 1]
-                  + (1 - tx) * ty * field[j + 1, i] + tx * ty * field[j + 1, i + 1])
+        total = 0.0
+        weight = 0.0
+        for dj in range(2):
+            for di in range(2):
+                if occupied[j + dj, i + di]:
+                    w = (tx if di else 1.0 - tx) * (ty if dj else 1.0 - ty)
+                    total += w * field[j + dj, i + di]
+                    weight += w
+        out[p] = total / weight if weight > 0.0 else np.nan
     return out
 
 
-def interpolate(grid: Grid, field: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Bilinear interpolation of a cell-centred (ny, nx) field at points (clamped at the edges)."""
-    return _bilinear(np.ascontiguousarray(field, dtype=np.float64), grid.x0, grid.y0, grid.h,
+def interpolate(grid: Grid, field: np.ndarray, occupied: np.ndarray, x: np.ndarray,
+                y: np.ndarray) -> np.ndarray:
+    """Bilinear interpolation of a cell-centred (ny, nx) field at points, over the
+    `occupied` cells only (renormalised), so that the empty cells beyond the shell,
+    where the field is undefined, do not pull a wall particle's value towards 0.
+    NaN where none of the four surrounding cells is occupied."""
+    return _bilinear(np.ascontiguousarray(field, dtype=np.float64),
+                     np.ascontiguousarray(occupied, dtype=np.bool_), grid.x0, grid.y0, grid.h,
                      np.ascontiguousarray(x, dtype=np.float64),
                      np.ascontiguousarray(y, dtype=np.float64))
-

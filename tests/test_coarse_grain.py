@@ -72,15 +72,19 @@ PARAMS = CoarseGrainParams(kernel_width_diameters=1.5, grid_spacing_m=0.01)
 
 def test_rigid_rotation_recovers_velocity_and_zero_shear():
     omega = 2.0
-    f = coarse_grain(frames(rigid_rotation(omega)), SLAB_INFO, PARAMS)
+    # rock centres right up to the shell: the worst case for the interpolation of the mean
+    # field at a wall particle (small rocks against the shell, grid spacing ~ their radius)
+    f = coarse_grain(frames(rigid_rotation(omega), fill_radius=RADIUS), SLAB_INFO, PARAMS)
     xx, yy = np.meshgrid(f.x, f.y)
     core = interior(f, inner=0.1)
     speed_error = np.hypot(f.velocity_x + omega * yy, f.velocity_y - omega * xx) / (omega * np.hypot(xx, yy))
     assert speed_error[core].max() < 0.01
     # shear rate small against the velocity scale omega: a rigid body does not shear
     assert np.percentile(f.shear_rate[interior(f)], 99) < 0.01 * omega
-    # the fluctuating velocity of a rigid rotation is only the sub-kernel variation
-    assert f.fluctuating_velocity[core].max() < 0.02 * omega * RADIUS
+    # the fluctuating velocity of a rigid rotation is only the sub-kernel variation, also
+    # against the shell, where the mean field is interpolated over occupied cells only
+    assert f.fluctuating_velocity[core].max() < 0.01 * omega * RADIUS
+    assert f.fluctuating_velocity[f.mask].max() < 0.03 * omega * RADIUS
 
 
 def test_uniform_shear_recovers_imposed_rate():
