@@ -30,11 +30,10 @@ from typing import Iterable, Iterator, Sequence
 
 import numpy as np
 
-#: Column names the coarse-graining needs from the DEM dump.
+#: Per-atom stress columns of the DEM dump.
 #: `c_stress[1..6]` is LIGGGHTS `compute stress/atom` (xx, yy, zz, xy, xz, yz),
 #: in pressure*volume units and with the sign of -pressure: see fields.py.
 STRESS_COLUMNS = tuple(f"c_stress[{k}]" for k in range(1, 7))
-PARTICLE_COLUMNS = ("id", "type", "x", "y", "z", "vx", "vy", "vz", "radius", "mass")
 
 
 @dataclass
