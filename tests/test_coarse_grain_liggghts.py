@@ -87,3 +87,17 @@ def test_passive_region_moves_with_the_shell(test_mill):
     # the rest of the charge does not: the cascade on top flows back down
     upper = fields.mask & (r < fields.mill_radius - 3 * fields.mean_diameter) & (yy > -0.02)
     assert turning(upper) < 0.5
+
+
+def test_contact_stress_carries_the_weight_of_the_charge(test_mill):
+    """Below the mill centre the vertical contact stress holds up the column of charge above:
+    sigma_yy(0, y) ~ integral of rho_b g dy' over y' > y (measured 1.06 and 1.01 at 2 and 3
+    diameters above the shell; off-centre the shell and lifters carry part of it).
+    Checks the sign (compression positive) and units (Pa m^3 -> Pa) of stress/atom."""
+    _, _, _, fields = test_mill
+    i = int(np.argmin(np.abs(fields.x)))
+    for height in (2.0, 3.0):
+        j = int(np.argmin(np.abs(fields.y - (-fields.mill_radius + height * fields.mean_diameter))))
+        column_weight = 9.81 * fields.rho_b[j:, i].sum() * fields.grid_spacing
+        assert fields.contact_stress_yy[j, i] == pytest.approx(column_weight, rel=0.25)
+        assert fields.pressure[j, i] > fields.contact_pressure[j, i] > 0
