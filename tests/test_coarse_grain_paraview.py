@@ -1,0 +1,60 @@
+"""ParaView itself opens fields.vti (Debian `paraview` + `python3-paraview` give pvbatch;
+optional: skipped where ParaView is not installed)."""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+from coarse_grain import UNITS, CoarseGrainParams, Frame, MillSlab, coarse_grain
+from coarse_grain.dump import STRESS_COLUMNS
+from coarse_grain.vtk_io import write_vti
+
+PVBATCH = shutil.which("pvbatch")
+
+SCRIPT = """
+import json, sys
+from paraview.simple import OpenDataFile, UpdatePipeline
+from paraview import servermanager
+source = OpenDataFile(sys.argv[1])
+UpdatePipeline(proxy=source)
+data = servermanager.Fetch(source)
+points, field = data.GetPointData(), data.GetFieldData()
+units = field.GetAbstractArray("units")
+print(json.dumps({
+    "dimensions": list(data.GetDimensions()),
+    "arrays": {points.GetArrayName(k): list(points.GetArray(k).GetRange())
+               for k in range(points.GetNumberOfArrays())},
+    "units": [units.GetValue(k) for k in range(units.GetNumberOfValues())],
+    "charge_mass": field.GetArray("charge_mass").GetValue(0)}))
+"""
+
+
+@pytest.mark.skipif(PVBATCH is None, reason="ParaView (pvbatch) is not installed")
+def test_paraview_reads_every_field_with_units(tmp_path):
+    rng = np.random.default_rng(0)
+    n = 500
+    x, y = rng.uniform(-0.1, 0.1, size=(2, n))
+    columns = {"x": x, "y": y, "vx": -y, "vy": x, "radius": np.full(n, 0.005),
+               "mass": np.full(n, 1e-3)}
+    columns.update({c: np.zeros(n) for c in STRESS_COLUMNS})
+    fields = coarse_grain([Frame(1, np.zeros((3, 2)), columns, "synthetic")],
+                          MillSlab(0.15, 0.01, 1.0, 2500.0), CoarseGrainParams())
+    path = write_vti(fields, tmp_path / "fields.vti")
+    (tmp_path / "read.py").write_text(SCRIPT)
+    done = subprocess.run([PVBATCH, "--force-offscreen-rendering", str(tmp_path / "read.py"), str(path)],
+                          capture_output=True, text=True, timeout=120,
+                          env=dict(os.environ, QT_QPA_PLATFORM="offscreen"))
+    assert done.returncode == 0, done.stderr
+    report = json.loads(done.stdout.strip().splitlines()[-1])
+    assert report["dimensions"] == [len(fields.x), len(fields.y), 1]
+    for name in fields.names("grid"):
+        assert report["arrays"][name] == pytest.approx(
+            [float(getattr(fields, name).min()), float(getattr(fields, name).max())])
+        assert f"{name}: {UNITS[name]}" in report["units"]
+    assert "velocity" in report["arrays"]
+    assert report["charge_mass"] == pytest.approx(fields.charge_mass)
