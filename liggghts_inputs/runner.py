@@ -19,7 +19,7 @@ import numpy as np
 
 from hetmill.progress import Progress
 
-from .dumpfile import DumpError, frame_summary, read_frames
+from coarse_grain.dump import iter_frames
 from .parameters import MillParameters
 from .prepare import DUMP_RELATIVE, INPUT_NAME, LOG_NAME
 
@@ -161,8 +161,9 @@ def check_run(folder: Path, params: MillParameters, returncode: int, thermo: The
     dump_path = folder / DUMP_RELATIVE
     expected_frames = params.sampling_steps // params.steps_between_frames + 1
     try:
-        timesteps, counts = frame_summary(dump_path) if dump_path.exists() else ([], [])
-    except DumpError as error:
+        frames = [(f.timestep, f.n_atoms) for f in iter_frames(dump_path, columns=["id"])] if dump_path.exists() else []
+        timesteps, counts = [t for t, _ in frames], [n for _, n in frames]
+    except ValueError as error:
         raise LiggghtsError(f"dump is broken: {error} (log {log_path})") from error
     if len(timesteps) != expected_frames or (timesteps and timesteps[-1] != expected_steps):
         raise LiggghtsError(f"{dump_path} has {len(timesteps)} frames, expected {expected_frames} "
@@ -225,7 +226,7 @@ def settle_analysis(thermo: Thermo, params: MillParameters) -> dict:
 
 def build_summary(folder: Path, params: MillParameters, thermo: Thermo, settle: dict,
                   wall_time_s: float, threads: int) -> dict:
-    first = next(read_frames(folder / DUMP_RELATIVE))
+    first = next(iter_frames(folder / DUMP_RELATIVE))
     total_steps = params.runup_steps + params.sampling_steps
     dt = params.timestep_s
     return {

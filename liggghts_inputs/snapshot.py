@@ -13,7 +13,7 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import PatchCollection  # noqa: E402
 from matplotlib.patches import Circle, Polygon  # noqa: E402
 
-from .dumpfile import last_frame  # noqa: E402
+from coarse_grain.dump import iter_frames  # noqa: E402
 from .geometry import shell_polygon  # noqa: E402
 from .parameters import MillParameters  # noqa: E402
 from .runner import SUMMARY_NAME, parse_log  # noqa: E402
@@ -29,7 +29,11 @@ def draw_snapshot(folder: str | Path, png_path: str | Path, dpi: int = 90) -> Pa
     folder = Path(folder)
     params = load_run_parameters(folder)
     summary = json.loads((folder / SUMMARY_NAME).read_text())
-    frame = last_frame(folder / summary["dump_path"])
+    frame = None
+    for frame in iter_frames(folder / summary["dump_path"]):
+        pass  # the last sampled frame
+    if frame is None:
+        raise ValueError(f"{folder / summary['dump_path']}: the dump holds no frame")
     time_s = frame.timestep * summary["timestep_s"]
     angle = params.omega_rad_s * time_s
     rotation = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])

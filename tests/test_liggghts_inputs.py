@@ -14,7 +14,7 @@ import pytest
 import yaml
 
 from liggghts_inputs import LiggghtsError, MillParameters, critical_speed_rpm, prepare_run_folder, run_liggghts
-from liggghts_inputs.dumpfile import DumpError, read_frames
+from coarse_grain.dump import iter_frames as read_frames
 from liggghts_inputs.geometry import extrude_triangles, polygon_area, shell_polygon
 from liggghts_inputs.prepare import DUMP_RELATIVE, LOG_NAME, render_input, run_folder_name
 from liggghts_inputs.runner import check_run, parse_log
@@ -179,14 +179,6 @@ def test_rendered_input_shows_every_derived_number(tmp_path):
     assert MillParameters(**record["mill"]) == params
 
 
-def test_truncated_dump_names_file_and_line(tmp_path):
-    dump = tmp_path / "particles.dump"
-    dump.write_text("ITEM: TIMESTEP\n10\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS ff ff pp\n"
-                    "0 1\n0 1\n0 1\nITEM: ATOMS id x\n1 0.5\n")
-    with pytest.raises(DumpError, match=r"particles.dump:11: file ends early"):
-        list(read_frames(dump))
-
-
 # ---- real LIGGGHTS ----------------------------------------------------------------------
 needs_liggghts = pytest.mark.skipif(not HAVE_LIGGGHTS, reason="liggghts/mpirun not installed (make liggghts)")
 
@@ -210,7 +202,7 @@ def test_charge_at_the_shell_rotates_with_the_shell(test_mill_run):
     angular_velocity, frames = [], 0
     for frame in read_frames(folder / DUMP_RELATIVE):
         c = frame.columns
-        assert frame.atom_count == params.particle_count  # no atoms lost
+        assert frame.n_atoms == params.particle_count  # no atoms lost
         r2 = c["x"] ** 2 + c["y"] ** 2
         near_shell = (np.sqrt(r2) > 0.9 * params.radius_m) & (c["y"] < 0)
         angular_velocity.append(((c["x"] * c["vy"] - c["y"] * c["vx"]) / r2)[near_shell])
