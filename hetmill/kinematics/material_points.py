@@ -1,0 +1,121 @@
+"""Equal-mass material points: equal travel time dt along every closed streamline.
+
+The speed along a streamline is the one psi implies, |grad psi| / rho_b, so a
+tube of width dpsi swept for dt holds exactly dpsi dt of mass (per unit depth)
+whatever the DEM field's divergence residual was. Streamline k gets
+N_k = round(T_k / dt) points at spacing T_k / N_k in travel time; the solver
+moves every point one slot per step, so the loop's period becomes N_k dt: the
+rounding's period (and mass) error is reported per streamline.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .sampling import GridSampler
+from .stream_function import StreamFunction
+from .streamlines import Streamlines
+
+MIN_POINTS_PER_LOOP = 3
+
+
+@dataclass(frozen=True)
+class MaterialPoints:
+    point_xy: np.ndarray          # (N, 2), ring order in the direction of flow
+    streamline_start: np.ndarray  # (n+1,) CSR offsets of each streamline's points
+    period: np.ndarray            # T_k (s)
+    n_points: np.ndarray          # N_k
+    loops: list                   # the streamlines, oriented with the flow
+    tube_index: np.ndarray
+    levels: np.ndarray
+    dt: float
+    dpsi: float
+    rejected: list
+
+
+def masked_gradient(field: np.ndarray, mask: np.ndarray, h: float, axis: int) -> np.ndarray:
+    """d(field)/d(axis) from mask cells only: central inside, one-sided at the boundary.
+
+    The zeros outside the mask sit half a cell beyond the true boundary, so a
+    central difference across them would underestimate the wall speed.
+    """
+    f = np.moveaxis(np.pad(np.where(mask, field, 0.0), 1), axis, 0)
+    m = np.moveaxis(np.pad(mask, 1), axis, 0)
+    fwd = (f[2:] - f[1:-1]) / h
+    bwd = (f[1:-1] - f[:-2]) / h
+    has_fwd, has_bwd = m[2:], m[:-2]
+    both = has_fwd & has_bwd
+    grad = np.where(both, 0.5 * (fwd + bwd), np.where(has_fwd, fwd, np.where(has_bwd, bwd, 0.0)))
+    grad = np.moveaxis(grad, 0, axis)
+    other = [slice(1, -1)] * 2
+    other[axis] = slice(None)
+    return np.where(mask, grad[tuple(other)], 0.0)
+
+
+def psi_speed_sampler(sf: StreamFunction, x, y, rho_b):
+    """Function points -> (velocity (k, 2), speed (k,)) from grad psi / rho_b."""
+    hx, hy = x[1] - x[0], y[1] - y[0]
+    dpsi_dx = masked_gradient(sf.psi, sf.mask, hx, axis=1)
+    dpsi_dy = masked_gradient(sf.psi, sf.mask, hy, axis=0)
+    rho_floor = 1e-3 * float(rho_b[sf.mask].max())
+    rho = np.maximum(rho_b, rho_floor)
+
+    def velocity(points):
+        s = GridSampler(x, y, sf.mask, points)
+        v = np.stack([s(dpsi_dy), -s(dpsi_dx)], axis=1) / s(rho)[:, None]
+        return v, np.linalg.norm(v, axis=1)
+    return velocity
+
+
+def place_points(sf: StreamFunction, lines: Streamlines, x, y, rho_b, omega: float,
+                 steps_per_revolution: int) -> MaterialPoints:
+    if omega == 0:
+        raise ValueError("omega is zero: no revolution period to set the time step")
+    if steps_per_revolution < MIN_POINTS_PER_LOOP:
+        raise ValueError(f"steps_per_revolution must be at least {MIN_POINTS_PER_LOOP}")
+    dt = 2.0 * np.pi / abs(omega) / steps_per_revolution
+    velocity = psi_speed_sampler(sf, x, y, rho_b)
+    points, counts, periods, loops, tubes, levels = [], [], [], [], [], []
+    rejected = list(lines.rejected)
+    for order, (ring, tube, level) in enumerate(zip(lines.loops, lines.tube_index, lines.levels)):
+        closed = np.vstack([ring, ring[:1]])
+        seg = np.diff(closed, axis=0)
+        v, speed = velocity(0.5 * (closed[1:] + closed[:-1]))
+        if not np.all(np.isfinite(speed)) or np.any(speed <= 0):
+            rejected.append({"tube": int(tube), "level": float(level), "reason": "stagnant segment"})
+            continue
+        if np.sum(seg * v) < 0:          # orient the ring with the flow
+            ring = ring[::-1].copy()
+            closed = np.vstack([ring, ring[:1]])
+            seg = np.diff(closed, axis=0)
+            _, speed = velocity(0.5 * (closed[1:] + closed[:-1]))
+        # start every ring at its lowest vertex, alternate rings offset by half a slot,
+        # so neighbouring streamlines' points interleave (better shaped Voronoi cells)
+        start = int(np.argmin(ring[:, 1]))
+        ring = np.roll(ring, -start, axis=0)
+        closed = np.vstack([ring, ring[:1]])
+        seg_time = np.linalg.norm(np.diff(closed, axis=0), axis=1) / np.roll(speed, -start)
+        tau = np.concatenate([[0.0], np.cumsum(seg_time)])
+        period = float(tau[-1])
+        n_k = int(round(period / dt))
+        if n_k < MIN_POINTS_PER_LOOP:
+            rejected.append({"tube": int(tube), "level": float(level),
+                             "reason": f"period {period:.3g} s gives {n_k} points"})
+            continue
+        t_points = (np.arange(n_k) + 0.5 * (order % 2)) * period / n_k
+        points.append(np.stack([np.interp(t_points, tau, closed[:, 0]),
+                                np.interp(t_points, tau, closed[:, 1])], axis=1))
+        counts.append(n_k)
+        periods.append(period)
+        loops.append(ring)
+        tubes.append(int(tube))
+        levels.append(float(level))
+    if not points:
+        raise ValueError(f"no streamline could carry material points: {rejected[:3]}")
+    start = np.zeros(len(counts) + 1, dtype=np.int64)
+    np.cumsum(counts, out=start[1:])
+    return MaterialPoints(point_xy=np.vstack(points), streamline_start=start,
+                          period=np.array(periods), n_points=np.array(counts, dtype=np.int64),
+                          loops=loops, tube_index=np.array(tubes, dtype=np.int64),
+                          levels=np.array(levels), dt=dt, dpsi=lines.dpsi, rejected=rejected)

@@ -1,0 +1,189 @@
+"""The kinematics stage: fields -> psi -> streamlines -> material points -> Voronoi graph.
+
+`run_kinematics` is what the CLI, the Snakemake rule and the tests call; the
+`KinematicsResult` it returns saves to / loads from one npz for the solver.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..graph import CellGraph
+from .fields import GridFields
+from .material_points import place_points
+from .sampling import GridSampler
+from .stream_function import solve_stream_function
+from .streamlines import domain_polygon, polygon_area, trace_streamlines
+from .tessellation import cell_quadrature, voronoi_tessellation
+
+# Fields sampled at every material point (name in the result: name in GridFields).
+POINT_FIELDS = ("rho_b", "velocity_x", "velocity_y", "fluctuating_velocity", "pressure",
+                "contact_pressure", "kinetic_pressure", "shear_rate", "inertial_number",
+                "grad_pk_x", "grad_pk_y", "solid_fraction")
+
+
+def diffusivity(l: float, mean_size, shear_rate, pressure, rho_m: float):
+    """Eq. 9, D = l s^2 |gamma_dot| / sqrt(I) = l s^(3/2) |gamma_dot|^(1/2) (P/rho_m)^(1/4) (m^2/s).
+
+    Written in the second form, finite as gamma_dot -> 0.
+    """
+    return (l * np.asarray(mean_size) ** 1.5 * np.sqrt(np.abs(shear_rate))
+            * (np.maximum(pressure, 0.0) / rho_m) ** 0.25)
+
+
+@dataclass(frozen=True)
+class KinematicsResult:
+    point_xy: np.ndarray           # (N, 2) m, ring order along the flow
+    streamline_start: np.ndarray   # (n+1,) CSR offsets into point_xy
+    streamline_period: np.ndarray  # T_k (s)
+    streamline_n_points: np.ndarray  # N_k
+    streamline_level: np.ndarray   # |psi| of each streamline (kg/(m s))
+    streamline_tube: np.ndarray    # tube index, 1 = outermost
+    loop_start: np.ndarray         # CSR offsets into loop_xy (traced polylines)
+    loop_xy: np.ndarray
+    cell_start: np.ndarray         # CSR offsets into cell_xy (clipped Voronoi polygons)
+    cell_xy: np.ndarray
+    volumes: np.ndarray            # V_i (m^2 per m depth)
+    edges: np.ndarray
+    edge_lengths: np.ndarray
+    edge_normals: np.ndarray
+    point_mass: np.ndarray         # rho_b integrated over each cell (kg per m depth)
+    point_fields: dict             # name -> (N,) sampled at the points
+    domain_xy: np.ndarray          # the charge domain polygon
+    dt: float                      # s, T_rev / steps_per_revolution
+    dpsi: float                    # kg/(m s), flux of one stream tube
+    omega: float
+    rho_m: float
+    mean_diameter: float
+    report: dict = field(default_factory=dict)
+
+    @property
+    def n_streamlines(self) -> int:
+        return int(self.streamline_n_points.size)
+
+    @property
+    def nominal_point_mass(self) -> float:
+        return self.dpsi * self.dt
+
+    def graph(self) -> CellGraph:
+        return CellGraph(volumes=self.volumes, centres=self.point_xy, edges=self.edges,
+                         edge_lengths=self.edge_lengths, edge_normals=self.edge_normals)
+
+    def diffusivity(self, l: float, mean_size=None) -> np.ndarray:
+        """D (Eq. 9) at every point, for mixing constant l and local mean size (default the field's)."""
+        size = self.mean_diameter if mean_size is None else mean_size
+        return diffusivity(l, size, self.point_fields["shear_rate"], self.point_fields["pressure"], self.rho_m)
+
+    def save(self, path: str | Path) -> Path:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        arrays = {k: v for k, v in self.__dict__.items() if k not in ("point_fields", "report")}
+        arrays.update({f"field_{k}": v for k, v in self.point_fields.items()})
+        arrays["report_json"] = np.array(json.dumps(self.report))
+        tmp = path.with_name(path.name + ".tmp.npz")
+        np.savez_compressed(tmp, **arrays)
+        tmp.replace(path)   # never leave a half-written result under the final name
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> "KinematicsResult":
+        path = Path(path)
+        if not path.is_file():
+            raise ValueError(f"kinematics file {path} does not exist")
+        with np.load(path, allow_pickle=False) as data:
+            values = {k: data[k] for k in data.files if not k.startswith("field_") and k != "report_json"}
+            point_fields = {k[6:]: data[k] for k in data.files if k.startswith("field_")}
+            report = json.loads(str(data["report_json"]))
+        for k in ("dt", "dpsi", "omega", "rho_m", "mean_diameter"):
+            values[k] = float(values[k])
+        return cls(**values, point_fields=point_fields, report=report)
+
+
+def _csr(rings):
+    start = np.zeros(len(rings) + 1, dtype=np.int64)
+    np.cumsum([len(r) for r in rings], out=start[1:])
+    return start, np.vstack(rings)
+
+
+def _stats(values: np.ndarray) -> dict:
+    return {"min": float(values.min()), "median": float(np.median(values)), "max": float(values.max()),
+            "p05": float(np.percentile(values, 5)), "p95": float(np.percentile(values, 95))}
+
+
+def boundary_outflow(fields: GridFields, mask: np.ndarray, domain: np.ndarray) -> float:
+    """Mass flux that leaves through one stretch of the domain outline (kg/(m s)).
+
+    psi = 0 on the outline assumes no flux through it; a cataracting charge
+    whose mask misses part of the flight violates that, and this says by how
+    much: the range of the cumulative flux F(s) = int q.n dl along the outline
+    (the staircase outline's segment normals alone would give a spurious
+    one-way flux; their alternating errors cancel in F).
+    """
+    a, b = domain, np.roll(domain, -1, axis=0)
+    mid, edge = 0.5 * (a + b), b - a
+    normal_dl = np.stack([edge[:, 1], -edge[:, 0]], axis=1)   # outward for a ccw outline
+    s = GridSampler(fields.x, fields.y, mask, mid)
+    qx, qy = fields.mass_flux
+    qn = s(qx) * normal_dl[:, 0] + s(qy) * normal_dl[:, 1]
+    cumulative = np.cumsum(np.nan_to_num(qn))
+    return float(cumulative.max() - cumulative.min())
+
+
+def run_kinematics(fields: GridFields, n_streamlines: int, steps_per_revolution: int) -> KinematicsResult:
+    sf = solve_stream_function(fields)
+    hx, hy = fields.spacing
+    domain = domain_polygon(fields.x, fields.y, sf.mask)
+    lines = trace_streamlines(sf, fields.x, fields.y, domain, n_streamlines)
+    mp = place_points(sf, lines, fields.x, fields.y, fields.rho_b, fields.omega, steps_per_revolution)
+    tess = voronoi_tessellation(mp.point_xy, domain)
+
+    nodes, weights, owner = cell_quadrature(mp.point_xy, tess.vertex_start, tess.vertices)
+    rho_nodes = GridSampler(fields.x, fields.y, sf.mask, nodes)(fields.rho_b)
+    point_mass = np.bincount(owner, weights=weights * np.nan_to_num(rho_nodes), minlength=mp.point_xy.shape[0])
+    sampler = GridSampler(fields.x, fields.y, sf.mask, mp.point_xy)
+    point_fields = {name: sampler(getattr(fields, name)) for name in POINT_FIELDS}
+
+    nominal = mp.dpsi * mp.dt
+    mass_ratio = point_mass / nominal
+    period_error = (mp.n_points * mp.dt - mp.period) / mp.period
+    # mass per point the rounding leaves on streamline k: dpsi T_k / N_k
+    rounding_mass_ratio = mp.period / (mp.n_points * mp.dt)
+    psi_tube = np.where(sf.mask, sf.psi * np.sign(sf.psi_eye), -1.0)
+    tube_of_cell = np.where(psi_tube >= 0, np.minimum(np.floor(psi_tube / mp.dpsi) + 1, n_streamlines), 0)
+    in_tubes = np.isin(tube_of_cell, mp.tube_index) & sf.mask
+    cell_mass = fields.rho_b * hx * hy * fields.slab_thickness
+    report = {
+        "stream_function": sf.report,
+        "boundary_outflow_kg_per_m_s": boundary_outflow(fields, sf.mask, domain),
+        "n_streamlines_requested": int(n_streamlines),
+        "n_streamlines_closed": int(mp.n_points.size),
+        "rejected": mp.rejected,
+        "dpsi_kg_per_m_s": mp.dpsi,
+        "dt_s": mp.dt,
+        "n_points": int(mp.point_xy.shape[0]),
+        "period_s": mp.period.tolist(),
+        "n_points_per_streamline": mp.n_points.tolist(),
+        "period_error_max_abs": float(np.abs(period_error).max()),
+        "rounding_mass_ratio": _stats(rounding_mass_ratio),
+        "voronoi_mass_ratio": _stats(mass_ratio),
+        "fraction_within_3pct": float(np.mean(np.abs(mass_ratio - 1) <= 0.03)),
+        "fraction_within_10pct": float(np.mean(np.abs(mass_ratio - 1) <= 0.10)),
+        "tessellation_mass_kg": float(point_mass.sum() * fields.slab_thickness),
+        "charge_mass_kg": fields.charge_mass,
+        "tessellation_mass_over_charge_mass": float(point_mass.sum() * fields.slab_thickness / fields.charge_mass),
+        "tube_mass_over_charge_mass": float(cell_mass[in_tubes].sum() / fields.charge_mass),
+        "domain_area_m2": polygon_area(domain),
+        "mask_area_m2": float(sf.mask.sum() * hx * hy),
+    }
+    loop_start, loop_xy = _csr(mp.loops)
+    g = tess.graph
+    return KinematicsResult(
+        point_xy=mp.point_xy, streamline_start=mp.streamline_start, streamline_period=mp.period,
+        streamline_n_points=mp.n_points, streamline_level=mp.levels, streamline_tube=mp.tube_index,
+        loop_start=loop_start, loop_xy=loop_xy, cell_start=tess.vertex_start, cell_xy=tess.vertices,
+        volumes=g.volumes, edges=g.edges, edge_lengths=g.edge_lengths, edge_normals=g.edge_normals,
+        point_mass=point_mass, point_fields=point_fields, domain_xy=domain, dt=mp.dt, dpsi=mp.dpsi,
+        omega=fields.omega, rho_m=fields.rho_m, mean_diameter=fields.mean_diameter, report=report)

@@ -1,0 +1,119 @@
+"""Stream function psi of the mass flux q = rho_b v on the charge mask.
+
+A DEM field is only approximately divergence-free, so psi is the least-squares
+fit of its gradient to (-q_y, q_x) (dpsi/dx = -q_y, dpsi/dy = q_x) over every
+grid face touching the mask, with psi = 0 at the cell centres just outside it.
+The normal equations are a graph Laplacian with Dirichlet ends: one sparse
+symmetric solve. What psi cannot represent is reported, not hidden.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.ndimage as ndi
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .fields import GridFields
+
+
+@dataclass(frozen=True)
+class StreamFunction:
+    psi: np.ndarray            # (ny, nx), kg/(m s), 0 outside the mask
+    mask: np.ndarray           # the charge mask actually used (largest component)
+    eye_xy: np.ndarray         # position of the psi extremum
+    psi_eye: float             # psi at the eye (signed)
+    report: dict
+
+
+def charge_mask(fields: GridFields) -> tuple[np.ndarray, dict]:
+    """The largest 4-connected component of the mask; holes are an error.
+
+    psi = 0 on the whole boundary only makes sense on a simply connected
+    domain: a hole would be a second boundary with its own (unknown) psi.
+    """
+    labels, n = ndi.label(fields.mask)
+    sizes = np.bincount(labels.ravel())[1:]
+    keep = 1 + int(np.argmax(sizes))
+    mask = labels == keep
+    outside, n_out = ndi.label(~mask)
+    border = np.unique(np.concatenate([outside[0], outside[-1], outside[:, 0], outside[:, -1]]))
+    holes = [h for h in range(1, n_out + 1) if h not in set(border.tolist())]
+    if holes:
+        cells = int(sum((outside == h).sum() for h in holes))
+        raise ValueError(
+            f"{fields.source}: the charge mask has {len(holes)} hole(s) ({cells} cells); "
+            "closed streamlines need a simply connected domain (lower the density "
+            "threshold of the mask or fill the holes)")
+    hx, hy = fields.spacing
+    dropped = fields.mask & ~mask
+    return mask, {
+        "mask_components": int(n),
+        "mask_cells": int(mask.sum()),
+        "dropped_island_cells": int(dropped.sum()),
+        "dropped_island_mass_kg": float((fields.rho_b[dropped]).sum() * hx * hy * fields.slab_thickness),
+    }
+
+
+def solve_stream_function(fields: GridFields) -> StreamFunction:
+    mask, report = charge_mask(fields)
+    hx, hy = fields.spacing
+    qx, qy = fields.mass_flux
+    qx = np.where(mask, qx, 0.0)
+    qy = np.where(mask, qy, 0.0)
+    # One ring of outside cells around the grid, so psi = 0 also where the
+    # mask touches the grid's edge.
+    qx_p, qy_p, mask_p = (np.pad(a, 1) for a in (qx, qy, mask))
+    index = -np.ones(mask_p.shape, dtype=np.int64)
+    index[mask_p] = np.arange(mask.sum())
+
+    # Faces between horizontally / vertically adjacent cells with at least one
+    # cell in the mask; target face gradient = mean of the two cells' values.
+    rows_a, rows_b, target, weight = [], [], [], []
+    for axis, h, comp in ((1, hx, -qy_p), (0, hy, qx_p)):
+        a = (slice(None), slice(0, -1)) if axis == 1 else (slice(0, -1), slice(None))
+        b = (slice(None), slice(1, None)) if axis == 1 else (slice(1, None), slice(None))
+        use = mask_p[a] | mask_p[b]
+        rows_a.append(index[a][use])
+        rows_b.append(index[b][use])
+        target.append(0.5 * (comp[a] + comp[b])[use] * h)   # psi_b - psi_a
+        weight.append(np.full(use.sum(), 1.0 / h**2))
+    ia, ib = np.concatenate(rows_a), np.concatenate(rows_b)
+    g, w = np.concatenate(target), np.concatenate(weight)
+    n = int(mask.sum())
+    # G psi - g with G rows (+1 at b, -1 at a), unknown entries only.
+    rows = np.arange(ia.size)
+    cols = np.concatenate([ib, ia])
+    vals = np.concatenate([np.ones(ia.size), -np.ones(ia.size)])
+    rr = np.concatenate([rows, rows])
+    keep = cols >= 0
+    G = sp.csr_matrix((vals[keep], (rr[keep], cols[keep])), shape=(ia.size, n))
+    W = sp.diags(w)
+    A = (G.T @ W @ G).tocsc()
+    rhs = G.T @ (w * g)
+    psi_in = spla.spsolve(A, rhs)
+    psi = np.zeros(mask.shape)
+    psi[mask] = psi_in
+
+    residual = G @ psi_in - g
+    fit_residual = float(np.sqrt(np.sum(w * residual**2) / max(np.sum(w * g**2), 1e-300)))
+    i_eye = int(np.argmax(np.abs(psi)))
+    psi_eye = float(psi.ravel()[i_eye])
+    jy, jx = np.unravel_index(i_eye, psi.shape)
+
+    # Divergence of q in the mask interior (central differences), relative to |q|/R.
+    div = np.gradient(qx, hx, axis=1) + np.gradient(qy, hy, axis=0)
+    interior = ndi.binary_erosion(mask)
+    qmag = np.hypot(qx, qy)
+    q_rms = float(np.sqrt(np.mean(qmag[mask] ** 2)))
+    div_rel = (float(np.sqrt(np.mean(div[interior] ** 2))) * fields.mill_radius / q_rms
+               if interior.any() and q_rms > 0 else float("nan"))
+    report.update({
+        "psi_eye_kg_per_m_s": psi_eye,
+        "eye_xy_m": [float(fields.x[jx]), float(fields.y[jy])],
+        "least_squares_residual": fit_residual,
+        "divergence_residual": div_rel,
+    })
+    return StreamFunction(psi=psi, mask=mask, eye_xy=np.array([fields.x[jx], fields.y[jy]]),
+                          psi_eye=psi_eye, report=report)
