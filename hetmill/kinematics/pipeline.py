@@ -10,13 +10,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import scipy.ndimage as ndi
 
 from ..graph import CellGraph
 from .fields import GridFields
 from .material_points import place_points
 from .sampling import GridSampler
 from .stream_function import solve_stream_function
-from .streamlines import domain_polygon, polygon_area, trace_streamlines
+from .streamlines import closed_loops, domain_polygon, oriented_psi, polygon_area, trace_streamlines
 from .tessellation import cell_quadrature, voronoi_tessellation
 
 # Fields sampled at every material point (name in the result: name in GridFields).
@@ -113,29 +114,39 @@ def _stats(values: np.ndarray) -> dict:
             "p05": float(np.percentile(values, 5)), "p95": float(np.percentile(values, 95))}
 
 
-def boundary_outflow(fields: GridFields, mask: np.ndarray, domain: np.ndarray) -> float:
-    """Mass flux that leaves through one stretch of the domain outline (kg/(m s)).
+def boundary_outflow(fields: GridFields, sf) -> float:
+    """Mass flux through the charge boundary that psi cannot carry (kg/(m s)).
 
-    psi = 0 on the outline assumes no flux through it; a cataracting charge
-    whose mask misses part of the flight violates that, and this says by how
-    much: the range of the cumulative flux F(s) = int q.n dl along the outline
-    (the staircase outline's segment normals alone would give a spurious
-    one-way flux; their alternating errors cancel in F).
+    psi = 0 on the boundary assumes no flux through it; a cataracting charge
+    whose mask misses part of the flight violates that. Along the outline of
+    the mask eroded by one cell (where bilinear sampling uses mask cells only)
+    the cumulative flux of the field, F_q = int q.n dl, is compared with the
+    flux psi carries through the same path, psi(s) - psi(s_0): the range of
+    their difference is the flux that leaves through one stretch of the
+    boundary and comes back through another.
     """
-    a, b = domain, np.roll(domain, -1, axis=0)
-    mid, edge = 0.5 * (a + b), b - a
-    normal_dl = np.stack([edge[:, 1], -edge[:, 0]], axis=1)   # outward for a ccw outline
-    s = GridSampler(fields.x, fields.y, mask, mid)
+    inner = ndi.binary_erosion(sf.mask)
+    if not inner.any():
+        return float("nan")
+    hx, hy = fields.spacing
+    xp = np.concatenate([[fields.x[0] - hx], fields.x, [fields.x[-1] + hx]])
+    yp = np.concatenate([[fields.y[0] - hy], fields.y, [fields.y[-1] + hy]])
+    outline = max(closed_loops(xp, yp, np.pad(inner.astype(np.float64), 1), 0.5)[0],
+                  key=lambda ring: abs(polygon_area(ring)))
+    closed = np.vstack([outline, outline[:1]])
+    edge = np.diff(closed, axis=0)
+    at_mid = GridSampler(fields.x, fields.y, sf.mask, 0.5 * (closed[1:] + closed[:-1]))
     qx, qy = fields.mass_flux
-    qn = s(qx) * normal_dl[:, 0] + s(qy) * normal_dl[:, 1]
-    cumulative = np.cumsum(np.nan_to_num(qn))
-    return float(cumulative.max() - cumulative.min())
+    flux_q = np.concatenate([[0.0], np.cumsum(np.nan_to_num(at_mid(qx) * edge[:, 1] - at_mid(qy) * edge[:, 0]))])
+    psi_path = GridSampler(fields.x, fields.y, sf.mask, closed)(sf.psi)
+    leak = flux_q - (psi_path - psi_path[0])
+    return float(np.nanmax(leak) - np.nanmin(leak))
 
 
 def run_kinematics(fields: GridFields, n_streamlines: int, steps_per_revolution: int) -> KinematicsResult:
     sf = solve_stream_function(fields)
     hx, hy = fields.spacing
-    domain = domain_polygon(fields.x, fields.y, sf.mask)
+    domain = domain_polygon(fields.x, fields.y, oriented_psi(sf), sf.eye_xy, sf.mask)
     lines = trace_streamlines(sf, fields.x, fields.y, domain, n_streamlines)
     mp = place_points(sf, lines, fields.x, fields.y, fields.rho_b, fields.omega, steps_per_revolution)
     tess = voronoi_tessellation(mp.point_xy, domain)
@@ -157,7 +168,7 @@ def run_kinematics(fields: GridFields, n_streamlines: int, steps_per_revolution:
     cell_mass = fields.rho_b * hx * hy * fields.slab_thickness
     report = {
         "stream_function": sf.report,
-        "boundary_outflow_kg_per_m_s": boundary_outflow(fields, sf.mask, domain),
+        "boundary_outflow_kg_per_m_s": boundary_outflow(fields, sf),
         "n_streamlines_requested": int(n_streamlines),
         "n_streamlines_closed": int(mp.n_points.size),
         "rejected": mp.rejected,

@@ -14,7 +14,6 @@ from dataclasses import dataclass
 
 import contourpy
 import numpy as np
-import scipy.ndimage as ndi
 from matplotlib.path import Path as MplPath
 
 from .stream_function import StreamFunction
@@ -26,7 +25,7 @@ def polygon_area(xy: np.ndarray) -> float:
     return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
 
 
-def _closed_loops(x, y, z, level):
+def closed_loops(x, y, z, level):
     """Closed contour rings at `level` (last vertex dropped) and the count of open ones."""
     gen = contourpy.contour_generator(x, y, z, name="serial", line_type="Separate")
     loops, n_open = [], 0
@@ -38,32 +37,40 @@ def _closed_loops(x, y, z, level):
     return loops, n_open
 
 
-def domain_polygon(x: np.ndarray, y: np.ndarray, mask: np.ndarray, smoothing_cells: float = 1.0) -> np.ndarray:
-    """Counter-clockwise outline of the mask: the 0.5 contour of the blurred mask.
-
-    The 0.5 contour of the raw mask is a staircase (a zigzag of +-h/2) that
-    makes the outer Voronoi cells' areas scatter by ~10 %; a Gaussian blur of
-    about one cell smooths it without moving a straight boundary (a curved
-    one moves inward by ~sigma^2 / (2 R), negligible).
-    """
-    hx, hy = x[1] - x[0], y[1] - y[0]
-    pad = 3
-    xp = np.concatenate([x[0] - hx * np.arange(pad, 0, -1), x, x[-1] + hx * np.arange(1, pad + 1)])
-    yp = np.concatenate([y[0] - hy * np.arange(pad, 0, -1), y, y[-1] + hy * np.arange(1, pad + 1)])
-    blurred = ndi.gaussian_filter(np.pad(mask.astype(np.float64), pad), smoothing_cells, mode="constant")
-    loops, _ = _closed_loops(xp, yp, blurred, 0.5)
-    outline = max(loops, key=lambda ring: abs(polygon_area(ring)))
-    return outline if polygon_area(outline) > 0 else outline[::-1].copy()
-
-
 def enclosed_area(x, y, psi_abs: np.ndarray, eye_xy, levels: np.ndarray) -> np.ndarray:
     """Area (m^2) of the largest closed contour around the eye at each level (0 if none)."""
-    areas = np.zeros(levels.size)
-    for i, level in enumerate(levels):
-        loops, _ = _closed_loops(x, y, psi_abs, level)
-        around = [abs(polygon_area(r)) for r in loops if MplPath(r).contains_point(eye_xy)]
-        areas[i] = max(around, default=0.0)
-    return areas
+    rings = [_largest_loop_around(x, y, psi_abs, eye_xy, level) for level in levels]
+    return np.array([0.0 if r is None else abs(polygon_area(r)) for r in rings])
+
+
+def _largest_loop_around(x, y, psi_abs, eye_xy, level):
+    loops, _ = closed_loops(x, y, psi_abs, level)
+    around = [r for r in loops if MplPath(r).contains_point(eye_xy)]
+    return max(around, key=lambda r: abs(polygon_area(r))) if around else None
+
+
+def domain_polygon(x, y, psi_abs: np.ndarray, eye_xy, mask: np.ndarray, iterations: int = 30) -> np.ndarray:
+    """The charge domain: the outermost streamline psi = psi_0 that encloses the mask's area.
+
+    psi = 0 sits at the centres of the cells just outside the mask, half a cell
+    beyond its edge, and the mask's own outline is a staircase. A low contour
+    of psi is smooth, encloses every streamline (contours of one field nest)
+    and, with psi_0 found by bisection, has exactly the mask's area, so the
+    tessellation keeps the charge's mass. Returned counter-clockwise.
+    """
+    target = float(mask.sum() * (x[1] - x[0]) * (y[1] - y[0]))
+    low, high = 0.0, 0.5 * float(psi_abs.max())
+    best = None
+    for _ in range(iterations):
+        level = 0.5 * (low + high)
+        ring = _largest_loop_around(x, y, psi_abs, eye_xy, level)
+        if ring is None or abs(polygon_area(ring)) < target:
+            high = level
+        else:
+            low, best = level, ring
+    if best is None:
+        raise ValueError("no closed contour of psi encloses the charge's area around the eye")
+    return best if polygon_area(best) > 0 else best[::-1].copy()
 
 
 def tube_levels(x, y, psi_abs: np.ndarray, eye_xy, domain_area: float, psi_eye: float, n: int,
@@ -109,16 +116,19 @@ class Streamlines:
     rejected: list          # {"tube": k, "level": ..., "reason": ...}
 
 
+def oriented_psi(sf: StreamFunction) -> np.ndarray:
+    """psi with the sign that makes the eye a maximum (tubes are bands of it); 0 off the mask."""
+    if not np.isfinite(sf.psi_eye) or sf.psi_eye == 0:
+        raise ValueError("no closed flow: the stream function is zero everywhere "
+                         "(zero velocity field?)")
+    return np.where(sf.mask, sf.psi * np.sign(sf.psi_eye), 0.0)
+
+
 def trace_streamlines(sf: StreamFunction, x, y, domain: np.ndarray, n_streamlines: int) -> Streamlines:
     """Contour every tube's streamline; keep the closed, nested ones around the eye."""
     if n_streamlines < 1:
         raise ValueError("n_streamlines must be at least 1")
-    # psi with the sign that makes the eye a maximum; tubes are bands of it.
-    psi_abs = np.where(sf.mask, sf.psi * np.sign(sf.psi_eye), 0.0)
-    scale = float(np.max(np.abs(sf.psi)))
-    if not np.isfinite(sf.psi_eye) or abs(sf.psi_eye) <= 1e-12 * max(scale, 1e-300) or scale == 0:
-        raise ValueError("no closed flow: the stream function is zero everywhere "
-                         "(zero velocity field?)")
+    psi_abs = oriented_psi(sf)
     dpsi = abs(sf.psi_eye) / n_streamlines
     tube_level = tube_levels(x, y, psi_abs, sf.eye_xy, abs(polygon_area(domain)), abs(sf.psi_eye),
                              n_streamlines)
@@ -127,7 +137,7 @@ def trace_streamlines(sf: StreamFunction, x, y, domain: np.ndarray, n_streamline
     outer_path = domain_path
     for k in range(1, n_streamlines + 1):
         level = float(tube_level[k - 1])
-        loops, n_open = _closed_loops(x, y, psi_abs, level)
+        loops, n_open = closed_loops(x, y, psi_abs, level)
         around_eye = [ring for ring in loops if MplPath(ring).contains_point(sf.eye_xy)]
         reason = None
         if not around_eye:
