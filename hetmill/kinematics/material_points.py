@@ -68,6 +68,17 @@ def psi_speed_sampler(sf: StreamFunction, x, y, rho_b):
     return velocity
 
 
+def fastest_direction(sf: StreamFunction, x, y, rho_b) -> np.ndarray:
+    """Unit vector from the eye to the mask cell of largest |grad psi| / rho_b."""
+    hx, hy = x[1] - x[0], y[1] - y[0]
+    speed = np.hypot(masked_gradient(sf.psi, sf.mask, hx, 1), masked_gradient(sf.psi, sf.mask, hy, 0))
+    speed = np.where(sf.mask, speed / np.maximum(rho_b, 1e-300), -1.0)
+    j, i = np.unravel_index(int(np.argmax(speed)), speed.shape)
+    d = np.array([x[i], y[j]]) - sf.eye_xy
+    norm = np.linalg.norm(d)
+    return d / norm if norm > 0 else np.array([0.0, -1.0])
+
+
 def place_points(sf: StreamFunction, lines: Streamlines, x, y, rho_b, omega: float,
                  steps_per_revolution: int) -> MaterialPoints:
     if omega == 0:
@@ -76,6 +87,7 @@ def place_points(sf: StreamFunction, lines: Streamlines, x, y, rho_b, omega: flo
         raise ValueError(f"steps_per_revolution must be at least {MIN_POINTS_PER_LOOP}")
     dt = 2.0 * np.pi / abs(omega) / steps_per_revolution
     velocity = psi_speed_sampler(sf, x, y, rho_b)
+    towards_fast = fastest_direction(sf, x, y, rho_b)
     points, counts, periods, loops, tubes, levels = [], [], [], [], [], []
     rejected = list(lines.rejected)
     for order, (ring, tube, level) in enumerate(zip(lines.loops, lines.tube_index, lines.levels)):
@@ -90,9 +102,11 @@ def place_points(sf: StreamFunction, lines: Streamlines, x, y, rho_b, omega: flo
             closed = np.vstack([ring, ring[:1]])
             seg = np.diff(closed, axis=0)
             _, speed = velocity(0.5 * (closed[1:] + closed[:-1]))
-        # start every ring at its lowest vertex, alternate rings offset by half a slot,
-        # so neighbouring streamlines' points interleave (better shaped Voronoi cells)
-        start = int(np.argmin(ring[:, 1]))
+        # start every ring on the ray from the eye towards the fastest flow and
+        # offset alternate rings by half a slot there, so neighbouring streamlines'
+        # points interleave where the cells are most stretched (the flowing layer)
+        rel = ring - sf.eye_xy
+        start = int(np.argmax(rel @ towards_fast / np.maximum(np.linalg.norm(rel, axis=1), 1e-300)))
         ring = np.roll(ring, -start, axis=0)
         closed = np.vstack([ring, ring[:1]])
         seg_time = np.linalg.norm(np.diff(closed, axis=0), axis=1) / np.roll(speed, -start)

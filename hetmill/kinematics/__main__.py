@@ -1,0 +1,84 @@
+"""Command line of the kinematics stage.
+
+    python -m hetmill.kinematics FIELDS.npz --out DIR --n-streamlines N --steps-per-revolution S
+    python -m hetmill.kinematics drum --diameter 0.138 --speed-rpm 4.5 --fill-fraction 0.5 \\
+        --repose-angle-deg 20.6 --grain-size-mm 1.8 --particle-density 1100 --out DIR ...
+
+Writes DIR/kinematics.npz, report.json, streamlines.vtp, tessellation.vtp,
+streamlines.png, tessellation.png, mass_histogram.png and run.json (the drum
+variant also its analytic fields.npz).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..progress import Progress
+from ..provenance import write_run_json
+from .drum import DrumParameters, rolling_drum_fields
+from .fields import GridFields
+from .output import write_outputs
+from .pipeline import run_kinematics
+
+
+def _common(parser: argparse.ArgumentParser):
+    parser.add_argument("--out", required=True, type=Path, help="output folder")
+    parser.add_argument("--n-streamlines", type=int, default=20, help="number of stream tubes")
+    parser.add_argument("--steps-per-revolution", type=int, default=200, help="dt = T_rev / this")
+    parser.add_argument("--title", default="", help="figure title")
+
+
+def drum_parameters_from(args) -> DrumParameters:
+    return DrumParameters(diameter=args.diameter, speed_rpm=args.speed_rpm, fill_fraction=args.fill_fraction,
+                          repose_angle_deg=args.repose_angle_deg, grain_size=args.grain_size_mm * 1e-3,
+                          particle_density=args.particle_density, solid_fraction=args.solid_fraction,
+                          layer_thickness_ratio=args.layer_thickness_ratio, grid_cells=args.grid_cells)
+
+
+def main(argv=None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] == "drum":
+        parser = argparse.ArgumentParser(prog="python -m hetmill.kinematics drum",
+                                         description="kinematics of the analytic rolling-drum field")
+        parser.add_argument("--diameter", type=float, required=True, help="drum diameter (m)")
+        parser.add_argument("--speed-rpm", type=float, required=True, help="rev/min, + counter-clockwise")
+        parser.add_argument("--fill-fraction", type=float, default=0.5)
+        parser.add_argument("--repose-angle-deg", type=float, required=True)
+        parser.add_argument("--grain-size-mm", type=float, required=True)
+        parser.add_argument("--particle-density", type=float, required=True, help="rho_m (kg/m^3)")
+        parser.add_argument("--solid-fraction", type=float, default=0.6)
+        parser.add_argument("--layer-thickness-ratio", type=float, default=0.2, help="delta0 / L")
+        parser.add_argument("--grid-cells", type=int, default=200, help="cells across the diameter")
+        _common(parser)
+        args = parser.parse_args(argv[1:])
+        params = drum_parameters_from(args)
+        fields = rolling_drum_fields(params)
+        args.out.mkdir(parents=True, exist_ok=True)
+        fields.to_npz(args.out / "fields.npz")
+        source = {"drum": params.__dict__}
+    else:
+        parser = argparse.ArgumentParser(prog="python -m hetmill.kinematics",
+                                         description="streamlines, material points and Voronoi graph of a fields.npz")
+        parser.add_argument("fields", type=Path, help="fields.npz written by the coarse-graining stage")
+        _common(parser)
+        args = parser.parse_args(argv)
+        fields = GridFields.from_npz(args.fields)
+        source = {"fields": str(args.fields)}
+    with Progress(2, "kinematics") as bar:
+        result = run_kinematics(fields, args.n_streamlines, args.steps_per_revolution)
+        bar.update(1)
+        write_outputs(result, fields, args.out, args.title)
+        bar.update(2)
+    write_run_json(args.out, {**source, "n_streamlines": args.n_streamlines,
+                              "steps_per_revolution": args.steps_per_revolution})
+    rep = result.report
+    print(f"{rep['n_streamlines_closed']}/{rep['n_streamlines_requested']} closed streamlines, "
+          f"{rep['n_points']} points, mass within 10 %: {rep['fraction_within_10pct']:.1%}, "
+          f"tessellation/charge mass {rep['tessellation_mass_over_charge_mass']:.4f}, "
+          f"tubes/charge mass {rep['tube_mass_over_charge_mass']:.4f} -> {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,160 @@
+"""Files a person opens: VTK PolyData for ParaView, PNG figures, the JSON report.
+
+Everything here reads a saved `KinematicsResult` (and the fields it came
+from), never live solver state.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import vtk  # noqa: E402
+from matplotlib.collections import PolyCollection  # noqa: E402
+from vtk.util.numpy_support import numpy_to_vtk, numpy_to_vtkIdTypeArray  # noqa: E402
+
+from .fields import GridFields  # noqa: E402
+from .pipeline import KinematicsResult  # noqa: E402
+
+
+def _polydata(xy: np.ndarray, start: np.ndarray, kind: str, closed: bool) -> vtk.vtkPolyData:
+    """PolyData of CSR rings: polylines (closed by repeating the first vertex) or polygons."""
+    n_rings = start.size - 1
+    pts = vtk.vtkPoints()
+    pts.SetData(numpy_to_vtk(np.column_stack([xy, np.zeros(len(xy))]), deep=True))
+    counts = np.diff(start)
+    ids = np.arange(len(xy), dtype=np.int64)
+    if closed:   # polyline k: its vertices then its first vertex again
+        conn = np.concatenate([np.append(ids[start[k]:start[k + 1]], start[k]) for k in range(n_rings)])
+        offsets = np.concatenate([[0], np.cumsum(counts + 1)])
+    else:
+        conn, offsets = ids, start
+    cells = vtk.vtkCellArray()
+    cells.SetData(numpy_to_vtkIdTypeArray(offsets.astype(np.int64), deep=True),
+                  numpy_to_vtkIdTypeArray(conn.astype(np.int64), deep=True))
+    poly = vtk.vtkPolyData()
+    poly.SetPoints(pts)
+    (poly.SetLines if kind == "lines" else poly.SetPolys)(cells)
+    return poly
+
+
+def _add_cell_data(poly: vtk.vtkPolyData, arrays: dict):
+    for name, values in arrays.items():
+        arr = numpy_to_vtk(np.ascontiguousarray(values, dtype=np.float64), deep=True)
+        arr.SetName(name)
+        poly.GetCellData().AddArray(arr)
+
+
+def _write(poly: vtk.vtkPolyData, path: Path) -> Path:
+    writer = vtk.vtkXMLPolyDataWriter()
+    writer.SetFileName(str(path))
+    writer.SetInputData(poly)
+    if writer.Write() != 1:
+        raise ValueError(f"could not write {path}")
+    return path
+
+
+def point_table(result: KinematicsResult) -> dict:
+    """Per-point arrays the tessellation file carries (SI; names with units where not obvious)."""
+    streamline = np.repeat(np.arange(result.n_streamlines), result.streamline_n_points)
+    table = {f: result.point_fields[f] for f in sorted(result.point_fields)}
+    table.update({
+        "streamline": streamline.astype(np.float64),
+        "volume_m2": result.volumes,
+        "mass_kg_per_m": result.point_mass,
+        "mass_over_dpsi_dt": result.point_mass / result.nominal_point_mass,
+        "D_over_l_m2_per_s": result.diffusivity(1.0),
+    })
+    return table
+
+
+def write_vtk(result: KinematicsResult, out: Path) -> list[Path]:
+    out = Path(out)
+    lines = _polydata(result.loop_xy, result.loop_start, "lines", closed=True)
+    _add_cell_data(lines, {"period_s": result.streamline_period,
+                           "n_points": result.streamline_n_points.astype(np.float64),
+                           "tube": result.streamline_tube.astype(np.float64),
+                           "psi_level_kg_per_m_s": result.streamline_level})
+    cells = _polydata(result.cell_xy, result.cell_start, "polys", closed=False)
+    _add_cell_data(cells, point_table(result))
+    return [_write(lines, out / "streamlines.vtp"), _write(cells, out / "tessellation.vtp")]
+
+
+def _rings(xy, start):
+    return [xy[start[k]:start[k + 1]] for k in range(start.size - 1)]
+
+
+def plot_streamlines(result: KinematicsResult, fields: GridFields, path: Path, title: str = "") -> Path:
+    speed = np.where(fields.mask, np.hypot(fields.velocity_x, fields.velocity_y), np.nan)
+    fig, ax = plt.subplots(figsize=(7, 6))
+    mesh = ax.pcolormesh(fields.x, fields.y, speed, shading="nearest", cmap="viridis")
+    fig.colorbar(mesh, ax=ax, label="|v̄| (m/s)")
+    for ring in _rings(result.loop_xy, result.loop_start):
+        closed = np.vstack([ring, ring[:1]])
+        ax.plot(closed[:, 0], closed[:, 1], color="white", lw=0.8)
+    dom = np.vstack([result.domain_xy, result.domain_xy[:1]])
+    ax.plot(dom[:, 0], dom[:, 1], color="orange", lw=1.0, label="charge domain (outer ψ contour)")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    rep = result.report
+    ax.set_title(title or f"{rep['n_streamlines_closed']}/{rep['n_streamlines_requested']} closed streamlines")
+    ax.legend(loc="lower left", fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_tessellation(result: KinematicsResult, path: Path, title: str = "") -> Path:
+    ratio = result.point_mass / result.nominal_point_mass
+    fig, ax = plt.subplots(figsize=(7, 6))
+    cells = PolyCollection(_rings(result.cell_xy, result.cell_start), array=ratio, cmap="coolwarm",
+                           clim=(0.8, 1.2), edgecolor="k", linewidth=0.1)
+    ax.add_collection(cells)
+    ax.autoscale_view()
+    fig.colorbar(cells, ax=ax, label="V_i ρ_b / (Δψ Δt)")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title or f"Voronoi cells of {ratio.size} material points")
+    fig.tight_layout()
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_mass_histogram(result: KinematicsResult, path: Path, title: str = "") -> Path:
+    ratio = result.point_mass / result.nominal_point_mass
+    rep = result.report
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.hist(np.clip(ratio, 0.5, 1.5), bins=np.linspace(0.5, 1.5, 101), color="steelblue")
+    ax.axvspan(0.9, 1.1, color="green", alpha=0.1, label=f"±10 %: {rep['fraction_within_10pct']:.1%}")
+    ax.axvspan(0.97, 1.03, color="green", alpha=0.2, label=f"±3 %: {rep['fraction_within_3pct']:.1%}")
+    ax.set_xlabel("V_i ρ_b / (Δψ Δt)   (clipped to [0.5, 1.5])")
+    ax.set_ylabel("material points")
+    ax.set_title(title or "mass of a material point / nominal")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
+    return Path(path)
+
+
+def write_outputs(result: KinematicsResult, fields: GridFields, out: Path, title: str = "") -> list[Path]:
+    """kinematics.npz (for the solver), report.json, two .vtp files and three PNGs."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [result.save(out / "kinematics.npz")]
+    report = out / "report.json"
+    report.write_text(json.dumps(result.report, indent=2, default=float) + "\n")
+    paths.append(report)
+    paths += write_vtk(result, out)
+    paths.append(plot_streamlines(result, fields, out / "streamlines.png", title))
+    paths.append(plot_tessellation(result, out / "tessellation.png", title))
+    paths.append(plot_mass_histogram(result, out / "mass_histogram.png", title))
+    return paths
