@@ -198,4 +198,4 @@ def rigid_rotation_fields(radius: float, omega: float, cells: int, rho_b: float 
     zero = np.zeros(mask.shape)
     p = {"grain_size": grain_size, "particle_density": particle_density, "source": "rigid rotation"}
     return _assemble(x, y, mask, rho_b, -omega * Y, omega * X, zero, zero, zero, (zero, zero),
-                     rho_b / particle_density, p, radius, omega, rho_b * np.pi * radius**2)
+                     rho_b / particle_density, p, radius, omega, np.pi * radius**2)

@@ -169,7 +169,9 @@ def voronoi_tessellation(points: np.ndarray, domain: np.ndarray) -> Tessellation
         raise ValueError("an interior Voronoi ridge is unbounded (dummy ring too close)")
     lengths = clipped_segment_lengths(domain, np.ascontiguousarray(vor.vertices[ridge_vertices[:, 0]]),
                                       np.ascontiguousarray(vor.vertices[ridge_vertices[:, 1]]))
-    keep = lengths > 1e-9 * extent
+    # faces shorter than 1e-6 of a cell's size are the split junctions of
+    # co-circular points (a lattice): no flux worth an edge
+    keep = lengths > 1e-6 * np.sqrt(np.median(volumes))
     edges, lengths = edges[keep], lengths[keep]
     d = points[edges[:, 1]] - points[edges[:, 0]]
     normals = d / np.linalg.norm(d, axis=1)[:, None]

@@ -1,0 +1,176 @@
+"""Kinematics stage (issue 5): psi, closed streamlines, equal-mass points, Voronoi graph."""
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import vtk
+
+from hetmill.kinematics.__main__ import main as kinematics_cli
+from hetmill.kinematics.drum import DrumParameters, rigid_rotation_fields, rolling_drum_fields
+from hetmill.kinematics.fields import GridFields
+from hetmill.kinematics.pipeline import KinematicsResult, diffusivity, run_kinematics
+from hetmill.kinematics.tessellation import voronoi_tessellation
+
+MIXING_DRUM = DrumParameters(diameter=0.138, speed_rpm=4.5, fill_fraction=0.5, repose_angle_deg=20.6,
+                             grain_size=1.8e-3, particle_density=1100.0, layer_thickness_ratio=0.2,
+                             grid_cells=200)
+SEGREGATION_DRUM = DrumParameters(diameter=0.32, speed_rpm=-5.0, fill_fraction=0.4, repose_angle_deg=30.0,
+                                  grain_size=1.5e-3, particle_density=2500.0, layer_thickness_ratio=0.2,
+                                  grid_cells=160)
+
+
+@pytest.fixture(scope="module")
+def rigid():
+    fields = rigid_rotation_fields(radius=1.0, omega=0.5, cells=160)
+    return fields, run_kinematics(fields, n_streamlines=15, steps_per_revolution=200)
+
+
+@pytest.fixture(scope="module")
+def drum():
+    fields = rolling_drum_fields(MIXING_DRUM)
+    return fields, run_kinematics(fields, n_streamlines=20, steps_per_revolution=1000)
+
+
+def rings(result):
+    return [result.point_xy[result.streamline_start[k]:result.streamline_start[k + 1]]
+            for k in range(result.n_streamlines)]
+
+
+def mass_ratio(result):
+    return result.point_mass / result.nominal_point_mass
+
+
+def test_rigid_rotation_streamlines_are_circles(rigid):
+    fields, result = rigid
+    assert result.n_streamlines == 15 and not result.report["rejected"]
+    for k in range(result.n_streamlines):
+        loop = result.loop_xy[result.loop_start[k]:result.loop_start[k + 1]]
+        radius = np.hypot(loop[:, 0], loop[:, 1])       # about the drum centre, not a fitted one
+        assert np.max(np.abs(radius / radius.mean() - 1)) < 0.005
+    # every streamline of a rigid rotation takes one revolution
+    np.testing.assert_allclose(result.streamline_period, 2 * np.pi / 0.5, rtol=0.02)
+
+
+def test_rigid_rotation_point_masses(rigid):
+    fields, result = rigid
+    ratio = mass_ratio(result)
+    assert np.mean(np.abs(ratio - 1) <= 0.03) >= 0.9
+    assert result.point_mass.sum() * fields.slab_thickness == pytest.approx(fields.charge_mass, rel=0.01)
+
+
+def test_drum_streamlines_close_and_masses_are_equal(drum):
+    fields, result = drum
+    assert result.report["n_streamlines_closed"] == 20 and not result.report["rejected"]
+    ratio = mass_ratio(result)
+    assert np.mean(np.abs(ratio - 1) <= 0.10) >= 0.9
+    assert result.point_mass.sum() * fields.slab_thickness == pytest.approx(fields.charge_mass, rel=0.01)
+    assert result.report["tube_mass_over_charge_mass"] == pytest.approx(1.0, abs=0.01)
+    # the rounding N_k = round(T_k / dt) changes a period by at most half a step
+    assert np.all(np.abs(result.streamline_n_points * result.dt - result.streamline_period) <= 0.5 * result.dt + 1e-12)
+
+
+@pytest.mark.parametrize("params", [MIXING_DRUM, SEGREGATION_DRUM], ids=["ccw", "cw"])
+def test_ring_order_follows_the_flow(params):
+    fields = rolling_drum_fields(replace(params, grid_cells=120))
+    result = run_kinematics(fields, n_streamlines=8, steps_per_revolution=200)
+    vx = result.point_fields["velocity_x"]
+    vy = result.point_fields["velocity_y"]
+    for k, ring in enumerate(rings(result)):
+        s = slice(result.streamline_start[k], result.streamline_start[k + 1])
+        step = np.roll(ring, -1, axis=0) - ring          # slot i -> slot i+1, what the solver does
+        along = step[:, 0] * vx[s] + step[:, 1] * vy[s]
+        assert np.mean(along > 0) > 0.95
+    # the shell turns counter-clockwise for a positive speed: the loops turn the same way
+    ring = rings(result)[0]
+    turn = np.sum(ring[:, 0] * np.roll(ring[:, 1], -1) - ring[:, 1] * np.roll(ring[:, 0], -1))
+    assert np.sign(turn) == np.sign(params.speed_rpm)
+
+
+def test_drum_field_bed_feeds_the_layer():
+    """Net mass flux through a cut from the shell to the free surface is zero."""
+    fields = rolling_drum_fields(MIXING_DRUM)
+    h = fields.x[1] - fields.x[0]
+    for column in (fields.x.size // 3, fields.x.size // 2, 2 * fields.x.size // 3):
+        on = fields.mask[:, column]
+        q = fields.rho_b[on, column] * fields.velocity_x[on, column]
+        assert abs(q.sum()) < 0.03 * np.abs(q).sum()
+        assert np.abs(q).sum() * h > 0
+    # overburden pressure grows downwards, grad p_k points out of the free surface
+    mid = fields.x.size // 2
+    p = fields.pressure[fields.mask[:, mid], mid]
+    assert np.all(np.diff(p) <= 0)                     # y increases upwards
+    surface_normal = np.array([-np.sin(np.radians(20.6)), np.cos(np.radians(20.6))])
+    g = np.stack([fields.grad_pk_x[fields.mask], fields.grad_pk_y[fields.mask]], axis=1)
+    np.testing.assert_allclose(g @ surface_normal, np.linalg.norm(g, axis=1), rtol=1e-9)
+
+
+def test_no_closed_flow_is_a_clear_error(rigid):
+    fields, _ = rigid
+    still = replace(fields, velocity_x=np.zeros_like(fields.velocity_x), velocity_y=np.zeros_like(fields.velocity_y))
+    with pytest.raises(ValueError, match="no closed flow"):
+        run_kinematics(still, 10, 200)
+    X, Y = np.meshgrid(fields.x, fields.y)
+    holed = replace(fields, mask=fields.mask & (np.hypot(X - 0.3, Y) > 0.1))
+    with pytest.raises(ValueError, match="hole"):
+        run_kinematics(holed, 10, 200)
+
+
+def test_graph_is_consistent(rigid):
+    fields, result = rigid
+    g = result.graph()
+    d = g.centres[g.edges[:, 1]] - g.centres[g.edges[:, 0]]
+    assert np.all(np.einsum("ij,ij->i", d, g.edge_normals) > 0)     # normals from i to j
+    assert g.volumes.sum() == pytest.approx(abs(result.report["domain_area_m2"]), rel=1e-9)
+    degree = np.diff(g.neighbour_start)
+    assert degree.min() >= 2 and np.median(degree) in (4, 5, 6)
+
+
+def test_tessellation_of_a_square_lattice():
+    """Interior cells of a unit-spaced lattice are unit squares with four unit faces."""
+    x, y = np.meshgrid(np.arange(5) + 0.5, np.arange(5) + 0.5)
+    points = np.column_stack([x.ravel(), y.ravel()]) + 1e-9 * np.arange(25)[:, None]
+    domain = np.array([[0.0, 0.0], [5.0, 0.0], [5.0, 5.0], [0.0, 5.0]])
+    tess = voronoi_tessellation(points, domain)
+    np.testing.assert_allclose(tess.graph.volumes, 1.0, atol=1e-6)
+    np.testing.assert_allclose(tess.graph.edge_lengths, 1.0, atol=1e-6)
+    assert tess.graph.n_edges == 40
+
+
+def test_diffusivity_is_eq9():
+    l, s, gamma, pressure, rho_m = 10.0, 2e-3, 5.0, 300.0, 2500.0
+    inertial = gamma * s * np.sqrt(rho_m / pressure)
+    assert diffusivity(l, s, gamma, pressure, rho_m) == pytest.approx(l * s**2 * gamma / np.sqrt(inertial))
+    assert diffusivity(l, s, 0.0, pressure, rho_m) == 0.0
+
+
+def test_save_load_and_cli_outputs(tmp_path):
+    code = kinematics_cli(["drum", "--diameter", "0.138", "--speed-rpm", "4.5", "--repose-angle-deg", "20.6",
+                           "--grain-size-mm", "1.8", "--particle-density", "1100", "--grid-cells", "80",
+                           "--n-streamlines", "6", "--steps-per-revolution", "100", "--out", str(tmp_path)])
+    assert code == 0
+    result = KinematicsResult.load(tmp_path / "kinematics.npz")
+    assert result.point_xy.shape == (result.streamline_start[-1], 2)
+    assert result.graph().n_cells == result.point_xy.shape[0]
+    assert result.report["n_streamlines_closed"] == 6
+    for name in ("streamlines", "tessellation"):
+        reader = vtk.vtkXMLPolyDataReader()
+        reader.SetFileName(str(tmp_path / f"{name}.vtp"))
+        reader.Update()
+        cells = reader.GetOutput().GetNumberOfCells()
+        assert cells == (6 if name == "streamlines" else result.point_xy.shape[0])
+    assert reader.GetOutput().GetCellData().GetArray("mass_over_dpsi_dt") is not None
+    for png in ("streamlines.png", "tessellation.png", "mass_histogram.png"):
+        assert (tmp_path / png).stat().st_size > 10_000
+    # the analytic field it wrote goes through the DEM path (GridFields.from_npz) unchanged
+    again = run_kinematics(GridFields.from_npz(tmp_path / "fields.npz"), 6, 100)
+    np.testing.assert_array_equal(again.point_xy, result.point_xy)
+
+
+def test_fields_file_errors_name_the_key(tmp_path, rigid):
+    fields, _ = rigid
+    fields.to_npz(tmp_path / "f.npz")
+    data = dict(np.load(tmp_path / "f.npz"))
+    del data["rho_b"]
+    np.savez(tmp_path / "broken.npz", **data)
+    with pytest.raises(ValueError, match="rho_b"):
+        GridFields.from_npz(tmp_path / "broken.npz")
