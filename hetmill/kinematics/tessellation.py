@@ -163,7 +163,7 @@ def voronoi_tessellation(points: np.ndarray, domain: np.ndarray) -> Tessellation
         bad = int(np.flatnonzero(volumes <= 0)[0])
         raise ValueError(f"material point {bad} at {points[bad]} has no area inside the charge domain")
     both_real = (pairs[:, 0] < n) & (pairs[:, 1] < n)
-    ridge_vertices = np.array([vor.ridge_vertices[r] for r in np.flatnonzero(both_real)], dtype=np.int64)
+    ridge_vertices = np.asarray(vor.ridge_vertices, dtype=np.int64)[both_real]   # 2-D: two per ridge
     edges = np.sort(pairs[both_real], axis=1)
     if np.any(ridge_vertices < 0):
         raise ValueError("an interior Voronoi ridge is unbounded (dummy ring too close)")

@@ -37,6 +37,11 @@ def kinematics_folder_for_fields(name):
     return f"{RESULTS}/kinematics/{name}-{fields_hash(name)}"
 
 
+def kinematics_folder_for_dem(mill, demhash):
+    """Kinematics folder of a DEM run's fields (needs fields_folder of workflow/rules/fields.smk)."""
+    return kinematics_folder_for_fields(Path(fields_folder(mill, demhash)).name)
+
+
 def _checked(expected, wildcards):
     if wildcards.khash != expected:
         raise ValueError(f"kinematics folder hash {wildcards.khash} does not match the config ({expected})")
