@@ -35,19 +35,18 @@ class MaterialPoints:
 
 
 def masked_gradient(field: np.ndarray, mask: np.ndarray, h: float, axis: int) -> np.ndarray:
-    """d(field)/d(axis) from mask cells only: central inside, one-sided at the boundary.
+    """d(psi)/d(axis) in the mask, with psi = 0 on the mask's faces.
 
-    The zeros outside the mask sit half a cell beyond the true boundary, so a
-    central difference across them would underestimate the wall speed.
+    Differences towards an outside neighbour span half a cell (the face, where
+    psi = 0); a central difference through the outside centre would
+    underestimate the wall speed.
     """
     f = np.moveaxis(np.pad(np.where(mask, field, 0.0), 1), axis, 0)
     m = np.moveaxis(np.pad(mask, 1), axis, 0)
-    fwd = (f[2:] - f[1:-1]) / h
-    bwd = (f[1:-1] - f[:-2]) / h
-    has_fwd, has_bwd = m[2:], m[:-2]
-    both = has_fwd & has_bwd
-    grad = np.where(both, 0.5 * (fwd + bwd), np.where(has_fwd, fwd, np.where(has_bwd, bwd, 0.0)))
-    grad = np.moveaxis(grad, 0, axis)
+    centre = f[1:-1]
+    fwd = np.where(m[2:], f[2:] - centre, -centre) / np.where(m[2:], h, 0.5 * h)
+    bwd = np.where(m[:-2], centre - f[:-2], centre) / np.where(m[:-2], h, 0.5 * h)
+    grad = np.moveaxis(0.5 * (fwd + bwd), 0, axis)
     other = [slice(1, -1)] * 2
     other[axis] = slice(None)
     return np.where(mask, grad[tuple(other)], 0.0)

@@ -20,7 +20,7 @@ from .fields import GridFields
 
 @dataclass(frozen=True)
 class StreamFunction:
-    psi: np.ndarray            # (ny, nx), kg/(m s), 0 outside the mask
+    psi: np.ndarray            # (ny, nx), kg/(m s); mirrored in the ring just outside the mask, 0 beyond
     mask: np.ndarray           # the charge mask actually used (largest component)
     eye_xy: np.ndarray         # position of the psi extremum
     psi_eye: float             # psi at the eye (signed)
@@ -56,6 +56,23 @@ def charge_mask(fields: GridFields) -> tuple[np.ndarray, dict]:
     }
 
 
+def mirror_outside(psi: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """Give the outside cells next to the mask psi_out = -(mean of their inside neighbours).
+
+    psi = 0 holds on the mask's faces, half way between an inside and an
+    outside centre; with the mirrored values bilinear contours see it there
+    (instead of at the outside centres, half a cell too far out).
+    """
+    inside = np.pad(np.where(mask, psi, 0.0), 1)
+    m = np.pad(mask, 1).astype(np.float64)
+    total = inside[:-2, 1:-1] + inside[2:, 1:-1] + inside[1:-1, :-2] + inside[1:-1, 2:]
+    count = m[:-2, 1:-1] + m[2:, 1:-1] + m[1:-1, :-2] + m[1:-1, 2:]
+    ring = ~mask & (count > 0)
+    out = np.where(mask, psi, 0.0)
+    out[ring] = -total[ring] / count[ring]
+    return out
+
+
 def solve_stream_function(fields: GridFields) -> StreamFunction:
     mask, report = charge_mask(fields)
     hx, hy = fields.spacing
@@ -69,16 +86,20 @@ def solve_stream_function(fields: GridFields) -> StreamFunction:
     index[mask_p] = np.arange(mask.sum())
 
     # Faces between horizontally / vertically adjacent cells with at least one
-    # cell in the mask; target face gradient = mean of the two cells' values.
+    # cell in the mask. Inside faces: psi_b - psi_a = h * (mean of the two cells'
+    # target gradient). A face to an outside cell is the boundary itself: psi = 0
+    # there, half a cell from the inside centre, with the inside cell's gradient.
     rows_a, rows_b, target, weight = [], [], [], []
     for axis, h, comp in ((1, hx, -qy_p), (0, hy, qx_p)):
         a = (slice(None), slice(0, -1)) if axis == 1 else (slice(0, -1), slice(None))
         b = (slice(None), slice(1, None)) if axis == 1 else (slice(1, None), slice(None))
         use = mask_p[a] | mask_p[b]
+        both = (mask_p[a] & mask_p[b])[use]
+        length = np.where(both, h, 0.5 * h)
         rows_a.append(index[a][use])
         rows_b.append(index[b][use])
-        target.append(0.5 * (comp[a] + comp[b])[use] * h)   # psi_b - psi_a
-        weight.append(np.full(use.sum(), 1.0 / h**2))
+        target.append(0.5 * (comp[a] + comp[b])[use] * h)   # = h/2 * inside value at the boundary
+        weight.append(1.0 / length**2)
     ia, ib = np.concatenate(rows_a), np.concatenate(rows_b)
     g, w = np.concatenate(target), np.concatenate(weight)
     n = int(mask.sum())
@@ -95,10 +116,11 @@ def solve_stream_function(fields: GridFields) -> StreamFunction:
     psi_in = spla.spsolve(A, rhs)
     psi = np.zeros(mask.shape)
     psi[mask] = psi_in
+    psi = mirror_outside(psi, mask)
 
     residual = G @ psi_in - g
     fit_residual = float(np.sqrt(np.sum(w * residual**2) / max(np.sum(w * g**2), 1e-300)))
-    i_eye = int(np.argmax(np.abs(psi)))
+    i_eye = int(np.argmax(np.where(mask, np.abs(psi), -1.0)))
     psi_eye = float(psi.ravel()[i_eye])
     jy, jx = np.unravel_index(i_eye, psi.shape)
 

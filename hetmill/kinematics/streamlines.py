@@ -52,15 +52,16 @@ def _largest_loop_around(x, y, psi_abs, eye_xy, level):
 def domain_polygon(x, y, psi_abs: np.ndarray, eye_xy, mask: np.ndarray, iterations: int = 30) -> np.ndarray:
     """The charge domain: the outermost streamline psi = psi_0 that encloses the mask's area.
 
-    psi = 0 sits at the centres of the cells just outside the mask, half a cell
-    beyond its edge, and the mask's own outline is a staircase. A low contour
-    of psi is smooth, encloses every streamline (contours of one field nest)
-    and, with psi_0 found by bisection, has exactly the mask's area, so the
-    tessellation keeps the charge's mass. Returned counter-clockwise.
+    The mask's own outline is a staircase; a low contour of psi (psi = 0 on the
+    mask's faces) is smooth, encloses every streamline (contours of one field
+    nest) and, with psi_0 found by bisection, has exactly the mask's area, so the
+    tessellation keeps the charge's mass (if even the lowest contour encloses
+    less, e.g. at sharp corners, that one is used). Returned counter-clockwise.
     """
     target = float(mask.sum() * (x[1] - x[0]) * (y[1] - y[0]))
     low, high = 0.0, 0.5 * float(psi_abs.max())
-    best = None
+    # psi = 0 lies on the mask's faces, so the lowest contour has about the mask's area
+    best = _largest_loop_around(x, y, psi_abs, eye_xy, 1e-9 * high)
     for _ in range(iterations):
         level = 0.5 * (low + high)
         ring = _largest_loop_around(x, y, psi_abs, eye_xy, level)
@@ -70,6 +71,11 @@ def domain_polygon(x, y, psi_abs: np.ndarray, eye_xy, mask: np.ndarray, iteratio
             low, best = level, ring
     if best is None:
         raise ValueError("no closed contour of psi encloses the charge's area around the eye")
+    # psi = 0 sits on the staircase of mask faces, so the lowest contours zigzag by
+    # ~h/4; two passes of a (1/4, 1/2, 1/4) vertex average remove that (vertices are
+    # ~h/2 apart, so corners round off by well under a cell)
+    for _ in range(2):
+        best = 0.25 * np.roll(best, 1, axis=0) + 0.5 * best + 0.25 * np.roll(best, -1, axis=0)
     return best if polygon_area(best) > 0 else best[::-1].copy()
 
 
@@ -117,11 +123,11 @@ class Streamlines:
 
 
 def oriented_psi(sf: StreamFunction) -> np.ndarray:
-    """psi with the sign that makes the eye a maximum (tubes are bands of it); 0 off the mask."""
+    """psi with the sign that makes the eye a maximum (tubes are bands of it)."""
     if not np.isfinite(sf.psi_eye) or sf.psi_eye == 0:
         raise ValueError("no closed flow: the stream function is zero everywhere "
                          "(zero velocity field?)")
-    return np.where(sf.mask, sf.psi * np.sign(sf.psi_eye), 0.0)
+    return sf.psi * np.sign(sf.psi_eye)
 
 
 def trace_streamlines(sf: StreamFunction, x, y, domain: np.ndarray, n_streamlines: int) -> Streamlines:
