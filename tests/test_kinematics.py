@@ -174,3 +174,15 @@ def test_fields_file_errors_name_the_key(tmp_path, rigid):
     np.savez(tmp_path / "broken.npz", **data)
     with pytest.raises(ValueError, match="rho_b"):
         GridFields.from_npz(tmp_path / "broken.npz")
+
+
+def test_flux_through_a_mask_that_cuts_the_flow_is_reported(rigid):
+    """A mask that cuts the circulation (like one missing a cataract's flight) shows its leak."""
+    fields, result = rigid
+    X, Y = np.meshgrid(fields.x, fields.y)
+    cut = replace(fields, mask=fields.mask & (Y < 0.3))
+    leaky = run_kinematics(cut, 8, 100).report
+    # rigid rotation carries rho_b omega (R^2 - 0.3^2) / 2 across the chord y = 0.3 in each direction
+    crossing = fields.rho_b.max() * 0.5 * (1.0 - 0.3**2) / 2
+    assert leaky["boundary_outflow_kg_per_m_s"] == pytest.approx(crossing, rel=0.15)
+    assert result.report["boundary_outflow_kg_per_m_s"] < 0.03 * result.report["stream_function"]["psi_eye_kg_per_m_s"]

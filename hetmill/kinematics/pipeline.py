@@ -180,6 +180,10 @@ def run_kinematics(fields: GridFields, n_streamlines: int, steps_per_revolution:
         "period_error_max_abs": float(np.abs(period_error).max()),
         "rounding_mass_ratio": _stats(rounding_mass_ratio),
         "voronoi_mass_ratio": _stats(mass_ratio),
+        "ring_mass_over_tube_mass": (np.add.reduceat(point_mass, mp.streamline_start[:-1])
+                                     / (mp.dpsi * mp.period)).tolist(),
+        "ring_fraction_within_10pct": [float(np.mean(np.abs(r - 1) <= 0.10))
+                                       for r in np.split(mass_ratio, mp.streamline_start[1:-1])],
         "fraction_within_3pct": float(np.mean(np.abs(mass_ratio - 1) <= 0.03)),
         "fraction_within_10pct": float(np.mean(np.abs(mass_ratio - 1) <= 0.10)),
         "tessellation_mass_kg": float(point_mass.sum() * fields.slab_thickness),
