@@ -23,7 +23,7 @@ p_k = rho_b (s gamma_0)^2 exp(-z / l_k), l_k = delta0 / 3: a granular
 temperature decaying with depth below the surface, so grad p_k = p_k / l_k
 (pointing up, out of the surface) is spread through the layer and fades into
 the bed instead of being a jump at the layer base. v' = (p_k / rho_b)^1/2.
-delta0/L is a parameter (default 0.15, the order Khakhar et al. measured).
+delta0/L is a parameter (default 0.2: gamma_0 about 25 omega; our choice, not a paper value).
 """
 from __future__ import annotations
 
@@ -46,7 +46,7 @@ class DrumParameters:
     grain_size: float               # m, the mean size s
     particle_density: float         # rho_m, kg/m^3
     solid_fraction: float = 0.6     # nu, rho_b = nu rho_m
-    layer_thickness_ratio: float = 0.15   # delta0 / L
+    layer_thickness_ratio: float = 0.2    # delta0 / L
     grid_cells: int = 200           # cells across the diameter
 
     def __post_init__(self):
