@@ -52,13 +52,17 @@ def masked_gradient(field: np.ndarray, mask: np.ndarray, h: float, axis: int) ->
     return np.where(mask, grad[tuple(other)], 0.0)
 
 
+def floored_density(rho_b: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """rho_b, at least 1e-3 of its maximum: the speed |grad psi| / rho_b stays finite in a sparse flight."""
+    return np.maximum(rho_b, 1e-3 * float(rho_b[mask].max()))
+
+
 def psi_speed_sampler(sf: StreamFunction, x, y, rho_b):
     """Function points -> (velocity (k, 2), speed (k,)) from grad psi / rho_b."""
     hx, hy = x[1] - x[0], y[1] - y[0]
     dpsi_dx = masked_gradient(sf.psi, sf.mask, hx, axis=1)
     dpsi_dy = masked_gradient(sf.psi, sf.mask, hy, axis=0)
-    rho_floor = 1e-3 * float(rho_b[sf.mask].max())
-    rho = np.maximum(rho_b, rho_floor)
+    rho = floored_density(rho_b, sf.mask)
 
     def velocity(points):
         s = GridSampler(x, y, sf.mask, points)
@@ -71,7 +75,7 @@ def fastest_direction(sf: StreamFunction, x, y, rho_b) -> np.ndarray:
     """Unit vector from the eye to the mask cell of largest |grad psi| / rho_b."""
     hx, hy = x[1] - x[0], y[1] - y[0]
     speed = np.hypot(masked_gradient(sf.psi, sf.mask, hx, 1), masked_gradient(sf.psi, sf.mask, hy, 0))
-    speed = np.where(sf.mask, speed / np.maximum(rho_b, 1e-300), -1.0)
+    speed = np.where(sf.mask, speed / floored_density(rho_b, sf.mask), -1.0)
     j, i = np.unravel_index(int(np.argmax(speed)), speed.shape)
     d = np.array([x[i], y[j]]) - sf.eye_xy
     norm = np.linalg.norm(d)

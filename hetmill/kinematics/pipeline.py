@@ -144,6 +144,11 @@ def boundary_outflow(fields: GridFields, sf) -> float:
 
 
 def run_kinematics(fields: GridFields, n_streamlines: int, steps_per_revolution: int) -> KinematicsResult:
+    """The whole stage on one field (analytic or DEM); deterministic, no random numbers.
+
+    Raises ValueError for a field with no closed flow (zero velocity, a mask
+    with holes, no closed contour around the eye) instead of searching on.
+    """
     sf = solve_stream_function(fields)
     hx, hy = fields.spacing
     domain = domain_polygon(fields.x, fields.y, oriented_psi(sf), sf.eye_xy, sf.mask)

@@ -2,8 +2,9 @@
 
 Stream tube k (k = 1..n, from the boundary inwards) lies between the levels
 (k-1) dpsi and k dpsi of |psi|, dpsi = |psi_eye| / n, so every tube carries
-the same mass flux. Its streamline is the contour at the tube's middle level,
-traced with contourpy (marching squares, shipped with matplotlib). A contour
+the same mass flux. Its streamline is a contour inside the tube (at the level
+`tube_levels` picks so Voronoi faces fall on tube edges), traced with
+contourpy (marching squares, shipped with matplotlib). A contour
 is kept only if it is a closed loop around the eye, stays inside the charge
 domain and lies inside the previous kept loop (no crossing); everything
 rejected is listed with its reason.
