@@ -186,3 +186,8 @@ def test_flux_through_a_mask_that_cuts_the_flow_is_reported(rigid):
     crossing = fields.rho_b.max() * 0.5 * (1.0 - 0.3**2) / 2
     assert leaky["boundary_outflow_kg_per_m_s"] == pytest.approx(crossing, rel=0.15)
     assert result.report["boundary_outflow_kg_per_m_s"] < 0.03 * result.report["stream_function"]["psi_eye_kg_per_m_s"]
+
+
+def test_cli_reports_bad_input_without_a_traceback(tmp_path, capsys):
+    assert kinematics_cli([str(tmp_path / "missing.npz"), "--out", str(tmp_path / "out")]) == 2
+    assert "missing.npz does not exist" in capsys.readouterr().err

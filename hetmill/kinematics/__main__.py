@@ -37,7 +37,14 @@ def drum_parameters_from(args) -> DrumParameters:
 
 
 def main(argv=None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        return _run(list(sys.argv[1:] if argv is None else argv))
+    except ValueError as error:      # bad input: say what, no traceback
+        print(f"hetmill.kinematics: error: {error}", file=sys.stderr)
+        return 2
+
+
+def _run(argv: list) -> int:
     if argv and argv[0] == "drum":
         parser = argparse.ArgumentParser(prog="python -m hetmill.kinematics drum",
                                          description="kinematics of the analytic rolling-drum field")
