@@ -123,6 +123,13 @@ def test_graph_is_consistent(rigid):
     assert g.volumes.sum() == pytest.approx(abs(result.report["domain_area_m2"]), rel=1e-9)
     degree = np.diff(g.neighbour_start)
     assert degree.min() >= 2 and np.median(degree) in (4, 5, 6)
+    # a cell away from the shell is closed by its faces: sum of l n (outward) = 0
+    outward = np.zeros((g.n_cells, 2))
+    np.add.at(outward, g.edges[:, 0], g.edge_lengths[:, None] * g.edge_normals)
+    np.add.at(outward, g.edges[:, 1], -g.edge_lengths[:, None] * g.edge_normals)
+    inner = np.hypot(g.centres[:, 0], g.centres[:, 1]) < 0.8
+    perimeter = np.bincount(g.edges.ravel(), weights=np.repeat(g.edge_lengths, 2), minlength=g.n_cells)
+    assert np.all(np.linalg.norm(outward[inner], axis=1) < 1e-9 * perimeter[inner])
 
 
 def test_tessellation_of_a_square_lattice():
