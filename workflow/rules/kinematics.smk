@@ -37,9 +37,9 @@ def kinematics_folder_for_fields(name):
     return f"{RESULTS}/kinematics/{name}-{fields_hash(name)}"
 
 
-def kinematics_folder_for_dem(mill, demhash):
-    """Kinematics folder of a DEM run's fields (needs fields_folder of workflow/rules/fields.smk)."""
-    return kinematics_folder_for_fields(Path(fields_folder(mill, demhash)).name)
+def kinematics_folder_for_dem(dem_run):
+    """Kinematics folder of DEM run "<mill>-<demhash>" (uses fields_folder of workflow/rules/fields.smk)."""
+    return kinematics_folder_for_fields(Path(fields_folder(dem_run)).name)
 
 
 def _checked(expected, wildcards):
