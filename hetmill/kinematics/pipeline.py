@@ -21,6 +21,12 @@ from .streamlines import closed_loops, domain_polygon, oriented_psi, polygon_are
 from .tessellation import cell_quadrature, voronoi_tessellation
 
 # Fields sampled at every material point (name in the result: name in GridFields).
+# Passes of re-placing the streamlines inside their tubes so that every ring's
+# Voronoi mass matches its tube's mass dpsi T_k (the first pass places them by
+# the effective-radius model of tube_levels; one more pass removes most of the
+# +-5 % ring-to-ring alternation on a DEM field, a second the rest).
+BALANCE_PASSES = 2
+
 POINT_FIELDS = ("rho_b", "velocity_x", "velocity_y", "fluctuating_velocity", "pressure",
                 "contact_pressure", "kinetic_pressure", "shear_rate", "inertial_number",
                 "grad_pk_x", "grad_pk_y", "solid_fraction")
@@ -143,6 +149,13 @@ def boundary_outflow(fields: GridFields, sf) -> float:
     return float(np.nanmax(leak) - np.nanmin(leak))
 
 
+def cell_masses(fields: GridFields, mask: np.ndarray, points: np.ndarray, tess) -> np.ndarray:
+    """rho_b integrated over every clipped Voronoi cell (kg per m of depth)."""
+    nodes, weights, owner = cell_quadrature(points, tess.vertex_start, tess.vertices)
+    rho_nodes = GridSampler(fields.x, fields.y, mask, nodes)(fields.rho_b)
+    return np.bincount(owner, weights=weights * np.nan_to_num(rho_nodes), minlength=points.shape[0])
+
+
 def run_kinematics(fields: GridFields, n_streamlines: int, steps_per_revolution: int) -> KinematicsResult:
     """The whole stage on one field (analytic or DEM); deterministic, no random numbers.
 
@@ -152,13 +165,22 @@ def run_kinematics(fields: GridFields, n_streamlines: int, steps_per_revolution:
     sf = solve_stream_function(fields)
     hx, hy = fields.spacing
     domain = domain_polygon(fields.x, fields.y, oriented_psi(sf), sf.eye_xy, sf.mask)
-    lines = trace_streamlines(sf, fields.x, fields.y, domain, n_streamlines)
-    mp = place_points(sf, lines, fields.x, fields.y, fields.rho_b, fields.omega, steps_per_revolution)
-    tess = voronoi_tessellation(mp.point_xy, domain)
-
-    nodes, weights, owner = cell_quadrature(mp.point_xy, tess.vertex_start, tess.vertices)
-    rho_nodes = GridSampler(fields.x, fields.y, sf.mask, nodes)(fields.rho_b)
-    point_mass = np.bincount(owner, weights=weights * np.nan_to_num(rho_nodes), minlength=mp.point_xy.shape[0])
+    excess_area = None
+    ring_error = []
+    for balance_pass in range(BALANCE_PASSES + 1):
+        lines = trace_streamlines(sf, fields.x, fields.y, domain, n_streamlines, excess_area)
+        mp = place_points(sf, lines, fields.x, fields.y, fields.rho_b, fields.omega, steps_per_revolution)
+        tess = voronoi_tessellation(mp.point_xy, domain)
+        point_mass = cell_masses(fields, sf.mask, mp.point_xy, tess)
+        ring_mass = np.add.reduceat(point_mass, mp.streamline_start[:-1])
+        ring_error.append(float(np.abs(ring_mass / (mp.dpsi * mp.period) - 1)[:-1].max(initial=0.0)))
+        if balance_pass == BALANCE_PASSES or len(mp.tube_index) != n_streamlines:
+            break   # done, or a tube is missing and rings no longer match tubes one to one
+        # mass outside the face between rings k and k+1 beyond what tubes 1..k carry,
+        # as the area that face must move outwards (in the effective-radius model)
+        rho_ring = ring_mass / np.add.reduceat(tess.graph.volumes, mp.streamline_start[:-1])
+        excess = np.cumsum(ring_mass - mp.dpsi * mp.period)[:-1] / (0.5 * (rho_ring[:-1] + rho_ring[1:]))
+        excess_area = excess if excess_area is None else excess_area + excess
     sampler = GridSampler(fields.x, fields.y, sf.mask, mp.point_xy)
     point_fields = {name: sampler(getattr(fields, name)) for name in POINT_FIELDS}
 
@@ -177,6 +199,7 @@ def run_kinematics(fields: GridFields, n_streamlines: int, steps_per_revolution:
         "n_streamlines_requested": int(n_streamlines),
         "n_streamlines_closed": int(mp.n_points.size),
         "rejected": mp.rejected,
+        "ring_mass_error_max_abs_per_pass": ring_error,   # all rings but the innermost
         "dpsi_kg_per_m_s": mp.dpsi,
         "dt_s": mp.dt,
         "n_points": int(mp.point_xy.shape[0]),

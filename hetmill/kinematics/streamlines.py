@@ -81,7 +81,7 @@ def domain_polygon(x, y, psi_abs: np.ndarray, eye_xy, mask: np.ndarray, iteratio
 
 
 def tube_levels(x, y, psi_abs: np.ndarray, eye_xy, domain_area: float, psi_eye: float, n: int,
-                regularisation: float = 0.03, samples_per_tube: int = 4) -> np.ndarray:
+                excess_area=None, regularisation: float = 0.03, samples_per_tube: int = 4) -> np.ndarray:
     """The |psi| level of each tube's streamline, so Voronoi faces fall on tube edges.
 
     A Voronoi face between two streamlines lies half-way between them, not at
@@ -91,6 +91,8 @@ def tube_levels(x, y, psi_abs: np.ndarray, eye_xy, domain_area: float, psi_eye: 
     (A = area enclosed by the psi contour) the positions d_k solve, in the
     least-squares sense, (d_k + d_k+1)/2 = r(k dpsi) for k = 1..n-1, pulled
     weakly towards the tubes' middle levels and kept inside their tubes.
+    excess_area (n-1,) moves target k outwards so it encloses that much less
+    area (m^2): the correction run_kinematics measures on a tessellation.
     """
     dpsi = psi_eye / n
     samples = dpsi * np.arange(1, n * samples_per_tube) / samples_per_tube
@@ -104,7 +106,8 @@ def tube_levels(x, y, psi_abs: np.ndarray, eye_xy, domain_area: float, psi_eye: 
     rhs = np.zeros(2 * n - 1)
     k = np.arange(n - 1)
     rows[k, k] = rows[k, k + 1] = 0.5
-    rhs[: n - 1] = edges[1:n]
+    rhs[: n - 1] = edges[1:n] if excess_area is None else np.sqrt(
+        np.maximum(edges[1:n] ** 2 + np.asarray(excess_area) / np.pi, 0.0))
     rows[n - 1 + np.arange(n), np.arange(n)] = regularisation
     rhs[n - 1:] = regularisation * middle
     d = np.linalg.lstsq(rows, rhs, rcond=None)[0]
@@ -131,14 +134,15 @@ def oriented_psi(sf: StreamFunction) -> np.ndarray:
     return sf.psi * np.sign(sf.psi_eye)
 
 
-def trace_streamlines(sf: StreamFunction, x, y, domain: np.ndarray, n_streamlines: int) -> Streamlines:
+def trace_streamlines(sf: StreamFunction, x, y, domain: np.ndarray, n_streamlines: int,
+                      excess_area=None) -> Streamlines:
     """Contour every tube's streamline; keep the closed, nested ones around the eye."""
     if n_streamlines < 1:
         raise ValueError("n_streamlines must be at least 1")
     psi_abs = oriented_psi(sf)
     dpsi = abs(sf.psi_eye) / n_streamlines
     tube_level = tube_levels(x, y, psi_abs, sf.eye_xy, abs(polygon_area(domain)), abs(sf.psi_eye),
-                             n_streamlines)
+                             n_streamlines, excess_area)
     domain_path = MplPath(domain)
     accepted, tubes, levels, rejected = [], [], [], []
     outer_path = domain_path
