@@ -198,3 +198,22 @@ def test_flux_through_a_mask_that_cuts_the_flow_is_reported(rigid):
 def test_cli_reports_bad_input_without_a_traceback(tmp_path, capsys):
     assert kinematics_cli([str(tmp_path / "missing.npz"), "--out", str(tmp_path / "out")]) == 2
     assert "missing.npz does not exist" in capsys.readouterr().err
+
+
+def test_a_second_counter_rotating_cell_shows_in_the_tube_mass(rigid):
+    """Only the circulation around the main eye is traced; the rest is reported, not absorbed."""
+    fields, _ = rigid
+    X, Y = np.meshgrid(fields.x, fields.y)
+    rho = fields.rho_b.max()
+
+    def psi(x, y):   # two equal, opposite cells: x < 0 and x > 0
+        return rho * 0.5 * np.sin(np.pi * x) * (1 - x**2 - y**2)
+
+    e = 1e-6
+    vx = (psi(X, Y + e) - psi(X, Y - e)) / (2 * e * rho)
+    vy = -(psi(X + e, Y) - psi(X - e, Y)) / (2 * e * rho)
+    two_cells = replace(fields, velocity_x=vx * fields.mask, velocity_y=vy * fields.mask)
+    report = run_kinematics(two_cells, 6, 100).report
+    assert report["n_streamlines_closed"] == 6
+    assert report["tube_mass_over_charge_mass"] == pytest.approx(0.5, abs=0.02)
+    assert report["tessellation_mass_over_charge_mass"] == pytest.approx(0.5, abs=0.02)
