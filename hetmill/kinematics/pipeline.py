@@ -20,13 +20,13 @@ from .stream_function import solve_stream_function
 from .streamlines import closed_loops, domain_polygon, oriented_psi, polygon_area, trace_streamlines
 from .tessellation import cell_quadrature, voronoi_tessellation
 
-# Fields sampled at every material point (name in the result: name in GridFields).
 # Passes of re-placing the streamlines inside their tubes so that every ring's
 # Voronoi mass matches its tube's mass dpsi T_k (the first pass places them by
 # the effective-radius model of tube_levels; one more pass removes most of the
 # +-5 % ring-to-ring alternation on a DEM field, a second the rest).
 BALANCE_PASSES = 2
 
+# GridFields arrays sampled at every material point (same names in point_fields).
 POINT_FIELDS = ("rho_b", "velocity_x", "velocity_y", "fluctuating_velocity", "pressure",
                 "contact_pressure", "kinetic_pressure", "shear_rate", "inertial_number",
                 "grad_pk_x", "grad_pk_y", "solid_fraction")
