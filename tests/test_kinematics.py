@@ -217,3 +217,20 @@ def test_a_second_counter_rotating_cell_shows_in_the_tube_mass(rigid):
     assert report["n_streamlines_closed"] == 6
     assert report["tube_mass_over_charge_mass"] == pytest.approx(0.5, abs=0.02)
     assert report["tessellation_mass_over_charge_mass"] == pytest.approx(0.5, abs=0.02)
+
+
+def test_snakemake_plans_both_lab_drums_without_dem(tmp_path):
+    """The DAG's final targets include the two lab drums' kinematics, and nothing of the DEM."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[1]
+    snakemake = Path(sys.executable).with_name("snakemake")
+    run = subprocess.run([str(snakemake), "-n", "--cores", "1", "--config", f"results_dir={tmp_path}"],
+                         cwd=repo, capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr[-2000:]
+    plan = run.stdout + run.stderr
+    assert plan.count("rule kinematics_drum:") == 2
+    assert "mixing_drum-" in plan and "segregation_drum-" in plan
+    assert "rule kinematics_fields:" not in plan
