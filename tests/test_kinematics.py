@@ -4,6 +4,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 import vtk
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from hetmill.kinematics.__main__ import main as kinematics_cli
 from hetmill.kinematics.drum import DrumParameters, rigid_rotation_fields, rolling_drum_fields
@@ -234,3 +236,16 @@ def test_snakemake_plans_both_lab_drums_without_dem(tmp_path):
     assert plan.count("rule kinematics_drum:") == 2
     assert "mixing_drum-" in plan and "segregation_drum-" in plan
     assert "rule kinematics_fields:" not in plan
+
+
+@settings(max_examples=6, deadline=None, derandomize=True)
+@given(aspect=st.floats(1.0, 3.0), omega=st.sampled_from([-1.3, -0.2, 0.4, 2.0]), n=st.integers(4, 16))
+def test_elliptic_flows_close_conserve_mass_and_keep_the_period(aspect, omega, n):
+    fields = rigid_rotation_fields(radius=1.0, omega=omega, cells=120, aspect=aspect)
+    result = run_kinematics(fields, n_streamlines=n, steps_per_revolution=100)
+    assert result.report["n_streamlines_closed"] == n
+    np.testing.assert_allclose(result.streamline_period, 2 * np.pi / abs(omega), rtol=0.08)
+    assert result.report["tessellation_mass_over_charge_mass"] == pytest.approx(1.0, abs=0.01)
+    for k, ring in enumerate(rings(result)):    # slot order turns with the flow
+        turn = np.sum(ring[:, 0] * np.roll(ring[:, 1], -1) - ring[:, 1] * np.roll(ring[:, 0], -1))
+        assert np.sign(turn) == np.sign(omega)

@@ -190,12 +190,19 @@ def rolling_drum_fields(params: DrumParameters) -> GridFields:
 
 
 def rigid_rotation_fields(radius: float, omega: float, cells: int, rho_b: float = 1500.0,
-                          particle_density: float = 2500.0, grain_size: float = 0.01) -> GridFields:
-    """A full disc turning as a rigid body: circular streamlines, period 2 pi / omega everywhere."""
-    x, y, h = _grid(radius, cells)
+                          particle_density: float = 2500.0, grain_size: float = 0.01,
+                          aspect: float = 1.0) -> GridFields:
+    """A disc turning as a rigid body: circular streamlines, period 2 pi / omega everywhere.
+
+    aspect > 1 stretches it into the elliptic linear flow of the same area
+    (x^2/aspect + aspect y^2 < R^2, psi = rho_b omega (R^2 - x^2/aspect - aspect y^2)/2),
+    whose loops are similar ellipses with the same period: the shape of a DEM eye.
+    """
+    semi_major = radius * np.sqrt(aspect)
+    x, y, h = _grid(semi_major, cells)
     X, Y = np.meshgrid(x, y)
-    mask = X**2 + Y**2 < radius**2
+    mask = X**2 / aspect + aspect * Y**2 < radius**2
     zero = np.zeros(mask.shape)
     p = {"grain_size": grain_size, "particle_density": particle_density, "source": "rigid rotation"}
-    return _assemble(x, y, mask, rho_b, -omega * Y, omega * X, zero, zero, zero, (zero, zero),
-                     rho_b / particle_density, p, radius, omega, np.pi * radius**2)
+    return _assemble(x, y, mask, rho_b, -omega * aspect * Y, omega * X / aspect, zero, zero, zero, (zero, zero),
+                     rho_b / particle_density, p, semi_major, omega, np.pi * radius**2)
