@@ -34,18 +34,22 @@ class MaterialPoints:
     rejected: list
 
 
-def masked_gradient(field: np.ndarray, mask: np.ndarray, h: float, axis: int) -> np.ndarray:
-    """d(psi)/d(axis) in the mask, with psi = 0 on the mask's faces.
+def masked_gradient(field: np.ndarray, mask: np.ndarray, h: float, axis: int,
+                    wall_fraction: np.ndarray) -> np.ndarray:
+    """d(psi)/d(axis) in the mask, with psi = 0 on the wall.
 
-    Differences towards an outside neighbour span half a cell (the face, where
-    psi = 0); a central difference through the outside centre would
-    underestimate the wall speed.
+    A difference towards an outside neighbour spans the distance to the wall,
+    wall_fraction * h (see stream_function.wall_fractions); a central
+    difference through the outside centre would misjudge the wall speed.
     """
+    forward, backward = (0, 1) if axis == 1 else (2, 3)
     f = np.moveaxis(np.pad(np.where(mask, field, 0.0), 1), axis, 0)
     m = np.moveaxis(np.pad(mask, 1), axis, 0)
+    theta_fwd = np.moveaxis(np.pad(wall_fraction[forward], 1, constant_values=1.0), axis, 0)[1:-1]
+    theta_bwd = np.moveaxis(np.pad(wall_fraction[backward], 1, constant_values=1.0), axis, 0)[1:-1]
     centre = f[1:-1]
-    fwd = np.where(m[2:], f[2:] - centre, -centre) / np.where(m[2:], h, 0.5 * h)
-    bwd = np.where(m[:-2], centre - f[:-2], centre) / np.where(m[:-2], h, 0.5 * h)
+    fwd = np.where(m[2:], (f[2:] - centre) / h, -centre / (theta_fwd * h))
+    bwd = np.where(m[:-2], (centre - f[:-2]) / h, centre / (theta_bwd * h))
     grad = np.moveaxis(0.5 * (fwd + bwd), 0, axis)
     other = [slice(1, -1)] * 2
     other[axis] = slice(None)
@@ -60,8 +64,8 @@ def floored_density(rho_b: np.ndarray, mask: np.ndarray) -> np.ndarray:
 def psi_speed_sampler(sf: StreamFunction, x, y, rho_b):
     """Function points -> (velocity (k, 2), speed (k,)) from grad psi / rho_b."""
     hx, hy = x[1] - x[0], y[1] - y[0]
-    dpsi_dx = masked_gradient(sf.psi, sf.mask, hx, axis=1)
-    dpsi_dy = masked_gradient(sf.psi, sf.mask, hy, axis=0)
+    dpsi_dx = masked_gradient(sf.psi, sf.mask, hx, 1, sf.wall_fraction)
+    dpsi_dy = masked_gradient(sf.psi, sf.mask, hy, 0, sf.wall_fraction)
     rho = floored_density(rho_b, sf.mask)
 
     def velocity(points):
@@ -74,7 +78,8 @@ def psi_speed_sampler(sf: StreamFunction, x, y, rho_b):
 def fastest_direction(sf: StreamFunction, x, y, rho_b) -> np.ndarray:
     """Unit vector from the eye to the mask cell of largest |grad psi| / rho_b."""
     hx, hy = x[1] - x[0], y[1] - y[0]
-    speed = np.hypot(masked_gradient(sf.psi, sf.mask, hx, 1), masked_gradient(sf.psi, sf.mask, hy, 0))
+    speed = np.hypot(masked_gradient(sf.psi, sf.mask, hx, 1, sf.wall_fraction),
+                     masked_gradient(sf.psi, sf.mask, hy, 0, sf.wall_fraction))
     speed = np.where(sf.mask, speed / floored_density(rho_b, sf.mask), -1.0)
     j, i = np.unravel_index(int(np.argmax(speed)), speed.shape)
     d = np.array([x[i], y[j]]) - sf.eye_xy

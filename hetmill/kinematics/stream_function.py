@@ -24,6 +24,7 @@ class StreamFunction:
     mask: np.ndarray           # the charge mask actually used (largest component)
     eye_xy: np.ndarray         # position of the psi extremum
     psi_eye: float             # psi at the eye (signed)
+    wall_fraction: np.ndarray  # (4, ny, nx) see wall_fractions
     report: dict
 
 
@@ -56,20 +57,53 @@ def charge_mask(fields: GridFields) -> tuple[np.ndarray, dict]:
     }
 
 
-def mirror_outside(psi: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """Give the outside cells next to the mask psi_out = -(mean of their inside neighbours).
+# Neighbour offsets (dj, di) of the four faces of a cell: east, west, north, south.
+DIRECTIONS = ((0, 1), (0, -1), (1, 0), (-1, 0))
 
-    psi = 0 holds on the mask's faces, half way between an inside and an
-    outside centre; with the mirrored values bilinear contours see it there
-    (instead of at the outside centres, half a cell too far out).
+
+def wall_fractions(x: np.ndarray, y: np.ndarray, mask: np.ndarray, radius: float) -> np.ndarray:
+    """(4, ny, nx): where psi = 0 lies between a mask cell and an outside neighbour.
+
+    As a fraction of the centre distance, from the mask cell: on the shell
+    (|r| = mill radius) where the neighbour lies beyond it, else half way (the
+    mask's face: the free surface or flight edge is known no better than the
+    mask). 1 towards inside neighbours. Putting the shell where it is matters:
+    the fastest flow runs along it, in a tube thinner than a cell.
     """
-    inside = np.pad(np.where(mask, psi, 0.0), 1)
-    m = np.pad(mask, 1).astype(np.float64)
-    total = inside[:-2, 1:-1] + inside[2:, 1:-1] + inside[1:-1, :-2] + inside[1:-1, 2:]
-    count = m[:-2, 1:-1] + m[2:, 1:-1] + m[1:-1, :-2] + m[1:-1, 2:]
-    ring = ~mask & (count > 0)
+    hx, hy = x[1] - x[0], y[1] - y[0]
+    X, Y = np.meshgrid(x, y)
+    r = np.hypot(X, Y)
+    m = np.pad(mask, 1)
+    ny, nx = mask.shape
+    theta = np.ones((4, ny, nx))
+    for d, (dj, di) in enumerate(DIRECTIONS):
+        outside = mask & ~m[1 + dj:1 + dj + ny, 1 + di:1 + di + nx]
+        r_next = np.hypot(X + di * hx, Y + dj * hy)
+        on_shell = outside & (r_next > radius) & (r < radius)
+        fraction = np.where(on_shell, (radius - r) / np.where(on_shell, r_next - r, 1.0), 0.5)
+        theta[d] = np.where(outside, np.clip(fraction, 0.05, 1.0), 1.0)
+    return theta
+
+
+def mirror_outside(psi: np.ndarray, mask: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """Give the outside cells next to the mask the values that put psi = 0 on the wall.
+
+    Each inside neighbour a, with the wall at theta h, extrapolates linearly to
+    psi_a (1 - 1/theta) at the outside centre; the mean of these is stored, so
+    bilinear contours see psi = 0 at the wall (not at the outside centres).
+    """
+    ny, nx = mask.shape
+    total = np.zeros((ny + 2, nx + 2))
+    count = np.zeros((ny + 2, nx + 2))
+    for d, (dj, di) in enumerate(DIRECTIONS):
+        towards_wall = mask & ~np.pad(mask, 1)[1 + dj:1 + dj + ny, 1 + di:1 + di + nx]
+        value = np.where(towards_wall, psi * (1.0 - 1.0 / theta[d]), 0.0)
+        total[1 + dj:1 + dj + ny, 1 + di:1 + di + nx] += value
+        count[1 + dj:1 + dj + ny, 1 + di:1 + di + nx] += towards_wall
+    total, count = total[1:-1, 1:-1], count[1:-1, 1:-1]
     out = np.where(mask, psi, 0.0)
-    out[ring] = -total[ring] / count[ring]
+    ring = ~mask & (count > 0)
+    out[ring] = total[ring] / count[ring]
     return out
 
 
@@ -85,20 +119,25 @@ def solve_stream_function(fields: GridFields) -> StreamFunction:
     index = -np.ones(mask_p.shape, dtype=np.int64)
     index[mask_p] = np.arange(mask.sum())
 
+    theta = wall_fractions(fields.x, fields.y, mask, fields.mill_radius)
+    theta_p = np.pad(theta, ((0, 0), (1, 1), (1, 1)), constant_values=1.0)
     # Faces between horizontally / vertically adjacent cells with at least one
     # cell in the mask. Inside faces: psi_b - psi_a = h * (mean of the two cells'
-    # target gradient). A face to an outside cell is the boundary itself: psi = 0
-    # there, half a cell from the inside centre, with the inside cell's gradient.
+    # target gradient). A face to an outside cell holds the wall: psi = 0 at
+    # theta h from the inside centre, with the inside cell's gradient.
     rows_a, rows_b, target, weight = [], [], [], []
-    for axis, h, comp in ((1, hx, -qy_p), (0, hy, qx_p)):
+    for axis, h, comp, forward, backward in ((1, hx, -qy_p, 0, 1), (0, hy, qx_p, 2, 3)):
         a = (slice(None), slice(0, -1)) if axis == 1 else (slice(0, -1), slice(None))
         b = (slice(None), slice(1, None)) if axis == 1 else (slice(1, None), slice(None))
         use = mask_p[a] | mask_p[b]
         both = (mask_p[a] & mask_p[b])[use]
-        length = np.where(both, h, 0.5 * h)
+        # wall fraction seen from the inside cell (a looks forward, b backward)
+        fraction = np.where(mask_p[a], theta_p[forward][a], theta_p[backward][b])[use]
+        length = np.where(both, h, fraction * h)
+        inside_comp = np.where(mask_p[a], comp[a], comp[b])[use]
         rows_a.append(index[a][use])
         rows_b.append(index[b][use])
-        target.append(0.5 * (comp[a] + comp[b])[use] * h)   # = h/2 * inside value at the boundary
+        target.append(np.where(both, 0.5 * (comp[a] + comp[b])[use] * h, inside_comp * length))
         weight.append(1.0 / length**2)
     ia, ib = np.concatenate(rows_a), np.concatenate(rows_b)
     g, w = np.concatenate(target), np.concatenate(weight)
@@ -116,7 +155,7 @@ def solve_stream_function(fields: GridFields) -> StreamFunction:
     psi_in = spla.spsolve(A, rhs)
     psi = np.zeros(mask.shape)
     psi[mask] = psi_in
-    psi = mirror_outside(psi, mask)
+    psi = mirror_outside(psi, mask, theta)
 
     residual = G @ psi_in - g
     fit_residual = float(np.sqrt(np.sum(w * residual**2) / max(np.sum(w * g**2), 1e-300)))
@@ -138,4 +177,4 @@ def solve_stream_function(fields: GridFields) -> StreamFunction:
         "divergence_residual": div_rel,
     })
     return StreamFunction(psi=psi, mask=mask, eye_xy=np.array([fields.x[jx], fields.y[jy]]),
-                          psi_eye=psi_eye, report=report)
+                          psi_eye=psi_eye, wall_fraction=theta, report=report)
