@@ -50,7 +50,7 @@ def test_rigid_rotation_streamlines_are_circles(rigid):
         radius = np.hypot(loop[:, 0], loop[:, 1])       # about the drum centre, not a fitted one
         assert np.max(np.abs(radius / radius.mean() - 1)) < 0.005
     # every streamline of a rigid rotation takes one revolution
-    np.testing.assert_allclose(result.streamline_period, 2 * np.pi / 0.5, rtol=0.02)
+    np.testing.assert_allclose(result.streamline_period, 2 * np.pi / 0.5, rtol=0.005)
 
 
 def test_rigid_rotation_point_masses(rigid):
