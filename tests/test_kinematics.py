@@ -249,3 +249,18 @@ def test_elliptic_flows_close_conserve_mass_and_keep_the_period(aspect, omega, n
     for k, ring in enumerate(rings(result)):    # slot order turns with the flow
         turn = np.sum(ring[:, 0] * np.roll(ring[:, 1], -1) - ring[:, 1] * np.roll(ring[:, 0], -1))
         assert np.sign(turn) == np.sign(omega)
+
+
+def test_rejected_streamlines_are_reported_and_leave_their_tubes_out():
+    """Too few steps per revolution: the fast inner loops would get 2 points; they are
+    rejected with the reason, and their tubes' mass is missing from the tube mass."""
+    fields = rolling_drum_fields(replace(MIXING_DRUM, grid_cells=120))
+    result = run_kinematics(fields, n_streamlines=8, steps_per_revolution=5)
+    rejected = result.report["rejected"]
+    assert [r["tube"] for r in rejected] == [7, 8]
+    assert all("gives 2 points" in r["reason"] for r in rejected)
+    assert list(result.streamline_tube) == [1, 2, 3, 4, 5, 6]
+    assert result.streamline_n_points.min() >= 3
+    assert 0.6 < result.report["tube_mass_over_charge_mass"] < 0.95
+    # the cells of the kept points still tile the whole charge
+    assert result.report["tessellation_mass_over_charge_mass"] == pytest.approx(1.0, abs=0.01)
