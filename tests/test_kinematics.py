@@ -10,7 +10,8 @@ from hypothesis import strategies as st
 from hetmill.kinematics.__main__ import main as kinematics_cli
 from hetmill.kinematics.drum import DrumParameters, rigid_rotation_fields, rolling_drum_fields
 from hetmill.kinematics.fields import GridFields
-from hetmill.kinematics.pipeline import KinematicsResult, diffusivity, run_kinematics
+from hetmill.kinematics.pipeline import KinematicsResult, run_kinematics
+from hetmill.mechanisms.mixing import diffusivity
 from hetmill.kinematics.tessellation import voronoi_tessellation
 
 MIXING_DRUM = DrumParameters(diameter=0.138, speed_rpm=4.5, fill_fraction=0.5, repose_angle_deg=20.6,
@@ -148,8 +149,8 @@ def test_tessellation_of_a_square_lattice():
 def test_diffusivity_is_eq9():
     l, s, gamma, pressure, rho_m = 10.0, 2e-3, 5.0, 300.0, 2500.0
     inertial = gamma * s * np.sqrt(rho_m / pressure)
-    assert diffusivity(l, s, gamma, pressure, rho_m) == pytest.approx(l * s**2 * gamma / np.sqrt(inertial))
-    assert diffusivity(l, s, 0.0, pressure, rho_m) == 0.0
+    assert diffusivity(s, gamma, pressure, rho_m, l) == pytest.approx(l * s**2 * gamma / np.sqrt(inertial))
+    assert diffusivity(s, 0.0, pressure, rho_m, l) == 0.0
 
 
 def test_save_load_and_cli_outputs(tmp_path):
@@ -222,20 +223,24 @@ def test_a_second_counter_rotating_cell_shows_in_the_tube_mass(rigid):
 
 
 def test_snakemake_plans_both_lab_drums_without_dem(tmp_path):
-    """The DAG's final targets include the two lab drums' kinematics, and nothing of the DEM."""
+    """With no DEM mill among the targets, the DAG still builds both lab drums' kinematics:
+    they need no DEM, no coarse-graining."""
     import subprocess
     import sys
     from pathlib import Path
 
     repo = Path(__file__).resolve().parents[1]
     snakemake = Path(sys.executable).with_name("snakemake")
-    run = subprocess.run([str(snakemake), "-n", "--cores", "1", "--config", f"results_dir={tmp_path}"],
+    override = tmp_path / "no_dem.yaml"
+    override.write_text(f"results_dir: {tmp_path}\ndem:\n  threads: 1\n  targets: []\n")
+    run = subprocess.run([str(snakemake), "-n", "--cores", "1", "--configfile", "config/config.yaml", str(override)],
                          cwd=repo, capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr[-2000:]
     plan = run.stdout + run.stderr
     assert plan.count("rule kinematics_drum:") == 2
     assert "mixing_drum-" in plan and "segregation_drum-" in plan
-    assert "rule kinematics_fields:" not in plan
+    for dem_rule in ("kinematics_fields", "coarse_grain", "dem_run"):
+        assert f"rule {dem_rule}:" not in plan
 
 
 @settings(max_examples=6, deadline=None, derandomize=True)

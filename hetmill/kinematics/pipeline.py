@@ -13,6 +13,7 @@ import numpy as np
 import scipy.ndimage as ndi
 
 from ..graph import CellGraph
+from ..mechanisms.mixing import diffusivity
 from .fields import GridFields
 from .material_points import place_points
 from .sampling import GridSampler
@@ -30,15 +31,6 @@ BALANCE_PASSES = 2
 POINT_FIELDS = ("rho_b", "velocity_x", "velocity_y", "fluctuating_velocity", "pressure",
                 "contact_pressure", "kinetic_pressure", "shear_rate", "inertial_number",
                 "grad_pk_x", "grad_pk_y", "solid_fraction")
-
-
-def diffusivity(l: float, mean_size, shear_rate, pressure, rho_m: float):
-    """Eq. 9, D = l s^2 |gamma_dot| / sqrt(I) = l s^(3/2) |gamma_dot|^(1/2) (P/rho_m)^(1/4) (m^2/s).
-
-    Written in the second form, finite as gamma_dot -> 0.
-    """
-    return (l * np.asarray(mean_size) ** 1.5 * np.sqrt(np.abs(shear_rate))
-            * (np.maximum(pressure, 0.0) / rho_m) ** 0.25)
 
 
 @dataclass(frozen=True)
@@ -82,7 +74,7 @@ class KinematicsResult:
     def diffusivity(self, l: float, mean_size=None) -> np.ndarray:
         """D (Eq. 9) at every point, for mixing constant l and local mean size (default the field's)."""
         size = self.mean_diameter if mean_size is None else mean_size
-        return diffusivity(l, size, self.point_fields["shear_rate"], self.point_fields["pressure"], self.rho_m)
+        return diffusivity(size, self.point_fields["shear_rate"], self.point_fields["pressure"], self.rho_m, l)
 
     def save(self, path: str | Path) -> Path:
         path = Path(path)

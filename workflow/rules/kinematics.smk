@@ -113,3 +113,5 @@ rule kinematics_fields:
 # The lab drums need no DEM: their kinematics are final targets. DEM fields are
 # requested by the downstream rules through kinematics_folder_for_fields().
 FINAL_TARGETS += [f"{kinematics_folder_for_drum(d)}/kinematics.npz" for d in LAB_DRUMS]
+FINAL_TARGETS += [f"{kinematics_folder_for_dem(run_folder_name(MILLS[mill]))}/kinematics.npz"
+                  for mill in DEM.get("targets", [])]
