@@ -475,6 +475,8 @@ class PaperScheme:
 
     def advance(self, sizes, carried, dt: float, inputs: SwapInputs, step: int, labels=None) -> StepReport:
         _check_state(sizes, carried, self.graph)
+        if labels is not None and not any(np.shares_memory(labels, c) for c in carried):
+            raise ValueError("labels must be one of the carried arrays, so that they move with their cells")
         if not inputs.active or self.graph.n_edges == 0:
             return StepReport()
         harmonic, drift, diffusivity, phi, grad, position = self.point_fields(sizes, inputs, labels)
@@ -484,27 +486,83 @@ class PaperScheme:
         clip = self.timestep == "volume_average"
         swaps = 0
         clipped = 0
-        points, edge_list = self._all_points, self._all_edges
-        substep = 0
-        while True:
-            choose = _paper_choose_parallel if points.shape[0] * n_cells >= PARALLEL_MIN_CELLS else _paper_choose_serial
-            clipped += choose(sizes, position, phi.shape[1], harmonic, drift, diffusivity, phi, grad,
-                                     self.graph.neighbour_start, self._neighbour_normal, self._neighbour_l_over_v,
-                                     dt, self.p_max, clip, points, substeps, choice,
-                                     step_key(self.seed, step * 65536 + substep, STREAM_SWAP))
-            swaps += _paper_apply(sizes, carried, self.graph.edges, edge_list, self._local_index, choice,
-                                  step_key(self.seed, step * 65536 + substep, STREAM_PARTNER))
-            substep += 1
-            # Local sub-stepping: only the points that need more sub-steps, and
-            # the faces they touch, take the next one.
-            busy = substeps > substep
-            if not busy.any():
-                break
-            points = np.flatnonzero(busy)
-            edge_list = np.flatnonzero(busy[self.graph.edges[:, 0]] | busy[self.graph.edges[:, 1]])
-            # cells moved: the next sub-step must see the bins of the cells now in each slot
-            _, position = self.bin_positions(sizes, labels)
+        # First sub-step: every point decides from the state at the start of the
+        # step (parallel), then the swaps are applied.
+        points = self._all_points
+        choose = _paper_choose_parallel if points.shape[0] * n_cells >= PARALLEL_MIN_CELLS else _paper_choose_serial
+        clipped += choose(sizes, position, phi.shape[1], harmonic, drift, diffusivity, phi, grad,
+                          self.graph.neighbour_start, self._neighbour_normal, self._neighbour_l_over_v,
+                          dt, self.p_max, clip, points, substeps, choice, step_key(self.seed, step, STREAM_SWAP))
+        swaps += _paper_apply(sizes, carried, self.graph.edges, self._all_edges, self._local_index, choice,
+                              step_key(self.seed, step, STREAM_PARTNER))
+        # Local sub-stepping: the few points whose rates need n_i > 1 take their
+        # remaining sub-steps in one serial kernel (tiny Voronoi cells can need
+        # thousands: a Python loop over them cost seconds per step).
+        busy = np.flatnonzero(substeps > 1)
+        if busy.size:
+            use_labels = labels is not None
+            label_view = labels if use_labels else sizes
+            late_swaps, late_clipped = _paper_late_substeps(
+                sizes, carried, label_view, use_labels, self._log_lo, self._log_width, phi.shape[1],
+                harmonic, drift, diffusivity, phi, grad, self.graph.neighbour_start, self._neighbour_other,
+                self._neighbour_normal, self._neighbour_l_over_v, dt, clip, busy, substeps,
+                step_key(self.seed, step, STREAM_SWAP + 16), step_key(self.seed, step, STREAM_PARTNER + 16))
+            swaps += late_swaps
+            clipped += late_clipped
         return StepReport(int(substeps.max()), float(substeps.mean()), clipped / sizes.size, int(swaps))
+
+
+@njit(cache=True)
+def _paper_late_substeps(sizes, carried, labels, use_labels, log_lo, log_width, n_bins, harmonic, drift,
+                         diffusivity, phi, grad, neighbour_start, neighbour_other, neighbour_normal,
+                         neighbour_l_over_v, dt, clip, busy_points, point_substeps, swap_key, partner_key):
+    """Sub-steps 1 .. n_i−1 of the busy points, each swap applied at once.
+
+    The point fields (s̃, φ_b, ∇φ_b) stay those of the step's start; a cell's
+    bin position is recomputed from the cell now in the slot."""
+    n_points, n_cells = sizes.shape
+    n_carried = carried.shape[0]
+    max_degree = 0
+    n_max = 0
+    for p in range(busy_points.shape[0]):
+        i = busy_points[p]
+        max_degree = max(max_degree, neighbour_start[i + 1] - neighbour_start[i])
+        n_max = max(n_max, point_substeps[i])
+    rates = np.empty(max_degree)
+    swaps = 0
+    clipped = 0
+    for r in range(1, n_max):
+        for p in range(busy_points.shape[0]):
+            i = busy_points[p]
+            if r >= point_substeps[i]:
+                continue
+            sub_dt = dt / point_substeps[i]
+            for z in range(n_cells):
+                s = sizes[i, z]
+                position = labels[i, z] if use_labels else (np.log(s) - log_lo) / log_width - 0.5
+                total = _cell_face_rates(s, position, n_bins, i, harmonic, drift, diffusivity, phi, grad,
+                                         neighbour_start, neighbour_normal, neighbour_l_over_v, rates)
+                scale = sub_dt
+                if total * sub_dt > 1.0:
+                    scale = 1.0 / total
+                    clipped += 1
+                index = (r * n_points + i) * n_cells + z
+                u = uniform(swap_key, index)
+                cumulative = 0.0
+                for k in range(neighbour_start[i + 1] - neighbour_start[i]):
+                    cumulative += rates[k] * scale
+                    if u < cumulative:
+                        j = neighbour_other[neighbour_start[i] + k]
+                        zp = int(uniform(partner_key, index) * n_cells)
+                        sizes[i, z] = sizes[j, zp]
+                        sizes[j, zp] = s
+                        for c in range(n_carried):
+                            tmp = carried[c, i, z]
+                            carried[c, i, z] = carried[c, j, zp]
+                            carried[c, j, zp] = tmp
+                        swaps += 1
+                        break
+    return swaps, clipped
 
 
 @njit(parallel=True, cache=True)
