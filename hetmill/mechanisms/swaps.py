@@ -96,6 +96,18 @@ def _check_state(sizes, carried, graph):
         raise ValueError("carried arrays must have shape (K, N, M) matching the sizes")
 
 
+@njit(inline="always", cache=True)
+def _swap_cells(sizes, carried, i, z, j, zp):
+    """Exchange cell (i, z) and cell (j, zp): the size and every carried array."""
+    tmp = sizes[i, z]
+    sizes[i, z] = sizes[j, zp]
+    sizes[j, zp] = tmp
+    for k in range(carried.shape[0]):
+        tmp = carried[k, i, z]
+        carried[k, i, z] = carried[k, j, zp]
+        carried[k, j, zp] = tmp
+
+
 # --------------------------------------------------------------------------- pair
 
 
@@ -104,7 +116,6 @@ def _pair_swap_class(sizes, carried, edges, class_edges, seg_coeff, mix_prob, su
                      swap_key, permutation_key, permute):
     """Swap decisions on the edges of one matching; returns the number of swaps."""
     n_cells = sizes.shape[1]
-    n_carried = carried.shape[0]
     swaps = np.zeros(class_edges.shape[0], dtype=np.int64)
     for c in prange(class_edges.shape[0]):
         e = class_edges[c]
@@ -132,12 +143,7 @@ def _pair_swap_class(sizes, carried, edges, class_edges, seg_coeff, mix_prob, su
                     if drift > 0.0:
                         p += drift
                 if uniform(sub_key, e * n_cells + z) < p:
-                    sizes[i, z] = sj
-                    sizes[j, zp] = si
-                    for k in range(n_carried):
-                        tmp = carried[k, i, z]
-                        carried[k, i, z] = carried[k, j, zp]
-                        carried[k, j, zp] = tmp
+                    _swap_cells(sizes, carried, i, z, j, zp)
                     swaps[c] += 1
     return swaps.sum()
 
@@ -253,6 +259,12 @@ def _least_squares_gradients(phi, neighbour_start, neighbour_other, neighbour_of
 
 
 @njit(cache=True)
+def _max_degree(neighbour_start):
+    """Most faces of any point: the size of a per-cell buffer of face rates."""
+    return np.max(np.diff(neighbour_start)) if neighbour_start.shape[0] > 1 else 0
+
+
+@njit(cache=True)
 def _cell_face_rates(s, bin_position, n_bins, i, harmonic, drift, diffusivity, phi, grad,
                      neighbour_start, neighbour_normal, neighbour_l_over_v, rates):
     """rates[k] = ⟨f_k⟩ for a cell of size s at point i (Eq. 15 without the 1/ρ*).
@@ -295,9 +307,7 @@ def _paper_choose_impl(sizes, bin_position, n_bins, harmonic, drift, diffusivity
     point_substeps[i] < 0 asks for n_i to be computed from the cells' largest
     Σ_k P_k (the first sub-step). Returns the number of clipped cells."""
     n_points, n_cells = sizes.shape
-    max_degree = 0
-    for i in range(n_points):
-        max_degree = max(max_degree, neighbour_start[i + 1] - neighbour_start[i])
+    max_degree = _max_degree(neighbour_start)
     clipped = np.zeros(points.shape[0], dtype=np.int64)
     for p in prange(points.shape[0]):  # prange is a plain range in the serial build
         i = points[p]
@@ -344,7 +354,6 @@ def _paper_apply(sizes, carried, edges, edge_list, local_index, choice, key):
     matching cost more in barriers than they saved (measured on a 24 × 24
     lattice); serial order also needs no edge colouring."""
     n_cells = sizes.shape[1]
-    n_carried = carried.shape[0]
     swaps = 0
     for c in range(edge_list.shape[0]):
         e = edge_list[c]
@@ -357,13 +366,7 @@ def _paper_apply(sizes, carried, edges, edge_list, local_index, choice, key):
                     continue
                 choice[here, z] = -1
                 zp = int(uniform(key, (2 * e + side) * n_cells + z) * n_cells)
-                tmp = sizes[here, z]
-                sizes[here, z] = sizes[there, zp]
-                sizes[there, zp] = tmp
-                for k in range(n_carried):
-                    tmp = carried[k, here, z]
-                    carried[k, here, z] = carried[k, there, zp]
-                    carried[k, there, zp] = tmp
+                _swap_cells(sizes, carried, here, z, there, zp)
                 swaps += 1
     return swaps
 
@@ -521,14 +524,10 @@ def _paper_late_substeps(sizes, carried, labels, use_labels, log_lo, log_width, 
     The point fields (s̃, φ_b, ∇φ_b) stay those of the step's start; a cell's
     bin position is recomputed from the cell now in the slot."""
     n_points, n_cells = sizes.shape
-    n_carried = carried.shape[0]
-    max_degree = 0
     n_max = 0
     for p in range(busy_points.shape[0]):
-        i = busy_points[p]
-        max_degree = max(max_degree, neighbour_start[i + 1] - neighbour_start[i])
-        n_max = max(n_max, point_substeps[i])
-    rates = np.empty(max_degree)
+        n_max = max(n_max, point_substeps[busy_points[p]])
+    rates = np.empty(_max_degree(neighbour_start))
     swaps = 0
     clipped = 0
     for r in range(1, n_max):
@@ -554,12 +553,7 @@ def _paper_late_substeps(sizes, carried, labels, use_labels, log_lo, log_width, 
                     if u < cumulative:
                         j = neighbour_other[neighbour_start[i] + k]
                         zp = int(uniform(partner_key, index) * n_cells)
-                        sizes[i, z] = sizes[j, zp]
-                        sizes[j, zp] = s
-                        for c in range(n_carried):
-                            tmp = carried[c, i, z]
-                            carried[c, i, z] = carried[c, j, zp]
-                            carried[c, j, zp] = tmp
+                        _swap_cells(sizes, carried, i, z, j, zp)
                         swaps += 1
                         break
     return swaps, clipped
@@ -569,9 +563,7 @@ def _paper_late_substeps(sizes, carried, labels, use_labels, log_lo, log_width, 
 def _max_total_rates(sizes, bin_position, n_bins, harmonic, drift, diffusivity, phi, grad,
                      neighbour_start, neighbour_normal, neighbour_l_over_v):
     n_points, n_cells = sizes.shape
-    max_degree = 0
-    for i in range(n_points):
-        max_degree = max(max_degree, neighbour_start[i + 1] - neighbour_start[i])
+    max_degree = _max_degree(neighbour_start)
     worst = np.zeros(n_points)
     for i in prange(n_points):
         rates = np.empty(max_degree)
