@@ -12,6 +12,7 @@ configfile: "config/config.yaml"
 include: "workflow/rules/common.smk"
 include: "workflow/rules/validation.smk"
 include: "workflow/rules/dem.smk"
+include: "workflow/rules/kinematics.smk"
 
 
 rule all:
