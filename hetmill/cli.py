@@ -1,4 +1,4 @@
-"""Command line: `python -m hetmill validate ...` (further verbs join as stages land)."""
+"""Command line: `python -m hetmill validate|validation-summary|mill ...`."""
 from __future__ import annotations
 
 import argparse
@@ -33,6 +33,34 @@ def _validation_summary(args) -> int:
     return 0
 
 
+def _mill(args) -> int:
+    import time
+    from pathlib import Path
+
+    from hetmill.kinematics.pipeline import KinematicsResult
+    from hetmill.mill_output import write_outputs
+    from hetmill.provenance import write_run_json
+    from hetmill.solver import load_run_config, run_mill
+
+    config, kinematics_path = load_run_config(args.config, args.run)
+    kinematics_path = args.kinematics or kinematics_path
+    if kinematics_path is None:
+        raise ValueError(f"{args.config}: no kinematics file (give `kinematics:` or --kinematics)")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    kin = KinematicsResult.load(kinematics_path)
+    began = time.perf_counter()
+    result = run_mill(kin, config, checkpoint=out / "checkpoint.npz", progress=not args.quiet)
+    info = write_outputs(result, out, time.perf_counter() - began, animation=not args.no_animation)
+    write_run_json(out, {"mill": config.__dict__ | {"output_revolutions": list(config.output_revolutions)},
+                         "kinematics": str(kinematics_path)})
+    print(f"revolutions={info['revolutions']:.3g} steps={info['n_steps']} wall_s={info['wall_s_loop']:.1f} "
+          f"substeps_max={info['substeps_max']} cell_substeps_per_s={info['cell_substeps_per_s']:.3g} "
+          f"outer_d50_mm={info['outer_quarter_d50_mm']:.2f} inner_d50_mm={info['inner_quarter_d50_mm']:.2f}")
+    print(f"d50_mm={info['d50_mm']:.3f} product_d50_mm={info['product_d50_mm']:.3f}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m hetmill", description=__doc__)
     verbs = parser.add_subparsers(dest="verb", required=True)
@@ -57,6 +85,14 @@ def build_parser() -> argparse.ArgumentParser:
     summary.add_argument("--table", required=True)
     summary.add_argument("--plot", required=True)
     summary.set_defaults(run=_validation_summary)
+    mill = verbs.add_parser("mill", help="crushing + segregation + mixing along the streamlines of a mill (SPEC §4)")
+    mill.add_argument("config", help="YAML: mill_solver defaults and runs (the pipeline config), or one flat run")
+    mill.add_argument("--run", help="name under `runs:` (needed when the file has several)")
+    mill.add_argument("--kinematics", help="kinematics.npz (overrides the file's `kinematics:`)")
+    mill.add_argument("--out", required=True, help="output folder (a checkpoint there is resumed)")
+    mill.add_argument("--no-animation", action="store_true", help="skip the d50 GIF")
+    mill.add_argument("--quiet", action="store_true", help="no progress line")
+    mill.set_defaults(run=_mill)
     return parser
 
 

@@ -101,8 +101,13 @@ def _check_state(sizes, carried, graph):
 
 @njit(parallel=True, cache=True)
 def _pair_swap_class(sizes, carried, edges, class_edges, seg_coeff, mix_prob, substeps,
-                     swap_key, permutation_key, permute):
-    """Swap decisions on the edges of one matching; returns the number of swaps."""
+                     swap_key, permutation_key, permute, exact):
+    """Swap decisions on the edges of one matching; returns the number of swaps.
+
+    exact: one draw per pair from the two-state chain the sub-steps of a fixed
+    pairing integrate (rates r_A forward, r_B back, over the whole Δt):
+    P(swapped) = r_A/(r_A + r_B) (1 − exp(−(r_A + r_B))), the limit of
+    infinitely many sub-steps; substeps must then be 1."""
     n_cells = sizes.shape[1]
     n_carried = carried.shape[0]
     swaps = np.zeros(class_edges.shape[0], dtype=np.int64)
@@ -127,10 +132,15 @@ def _pair_swap_class(sizes, carried, edges, class_edges, seg_coeff, mix_prob, su
                 si = sizes[i, z]
                 sj = sizes[j, zp]
                 p = b
+                back = b
                 if a != 0.0:
                     drift = a * (1.0 / sj - 1.0 / si)
                     if drift > 0.0:
                         p += drift
+                    else:
+                        back -= drift
+                if exact and p > 0.0:
+                    p = p / (p + back) * (1.0 - np.exp(-(p + back)))
                 if uniform(sub_key, e * n_cells + z) < p:
                     sizes[i, z] = sj
                     sizes[j, zp] = si
@@ -150,9 +160,12 @@ class PairScheme:
     seed: int
     permute: bool = False
     p_max: float = 0.5
+    exact_substeps: bool = False  # identity pairing only: closed-form limit of the sub-steps
     classes: list = field(init=False)
 
     def __post_init__(self):
+        if self.exact_substeps and self.permute:
+            raise ValueError("exact_substeps needs a fixed pairing within a step (permute=False)")
         self.classes = edge_classes(self.graph)
         g = self.graph
         self._edge_i = g.edges[:, 0]
@@ -169,13 +182,18 @@ class PairScheme:
         order = np.random.default_rng([self.seed, cycle, 11]).permutation(n_classes)
         return int(order[phase])
 
-    def edge_rates(self, sizes: np.ndarray, inputs: SwapInputs):
+    def edge_rates(self, sizes: np.ndarray, inputs: SwapInputs, slot_of_point=None):
         """Per edge, per unit time and already divided by the activation
         probability 1/C: the segregation coefficient a (swap probability
         ⟨a (1/s_j − 1/s_i)⟩ per unit Δt), the mixing probability rate b, and
-        a bound on the total rate for any pair at this edge."""
+        a bound on the total rate for any pair at this edge.
+
+        slot_of_point (N,): the rows of `sizes` are ring-buffer slots (the
+        mill), slot_of_point[i] the row sitting at point i."""
         n_classes = len(self.classes)
         harmonic, _, smallest, largest = point_size_statistics(sizes)
+        if slot_of_point is not None:
+            harmonic, smallest, largest = harmonic[slot_of_point], smallest[slot_of_point], largest[slot_of_point]
         i, j = self._edge_i, self._edge_j
         seg = np.zeros(self.graph.n_edges)
         mix = np.zeros(self.graph.n_edges)
@@ -200,18 +218,24 @@ class PairScheme:
             return np.inf
         return self.p_max / np.quantile(positive, quantile)
 
-    def advance(self, sizes, carried, dt: float, inputs: SwapInputs, step: int) -> StepReport:
+    def advance(self, sizes, carried, dt: float, inputs: SwapInputs, step: int, slot_of_point=None) -> StepReport:
+        """One step. With slot_of_point the rows of sizes/carried are slots
+        (see edge_rates): the edges are relabelled to slots, the state is not moved."""
         _check_state(sizes, carried, self.graph)
         if not inputs.active or self.graph.n_edges == 0:
             return StepReport()
-        seg, mix, bound = self.edge_rates(sizes, inputs)
+        seg, mix, bound = self.edge_rates(sizes, inputs, slot_of_point)
         substeps = np.maximum(1, np.ceil(bound * dt / self.p_max)).astype(np.int64)
-        seg_coeff = np.ascontiguousarray(seg * dt / substeps)
-        mix_prob = np.ascontiguousarray(mix * dt / substeps)
+        # exact: one draw per pair; substeps still reports what the bounded mode would take
+        taken = np.ones_like(substeps) if self.exact_substeps else substeps
+        seg_coeff = np.ascontiguousarray(seg * dt / taken)
+        mix_prob = np.ascontiguousarray(mix * dt / taken)
         active = self.classes[self.active_class(step)]
-        swaps = _pair_swap_class(sizes, carried, self.graph.edges, active, seg_coeff, mix_prob, substeps,
+        edges = self.graph.edges if slot_of_point is None else np.ascontiguousarray(slot_of_point[self.graph.edges])
+        swaps = _pair_swap_class(sizes, carried, edges, active, seg_coeff, mix_prob, taken,
                                  step_key(self.seed, step, STREAM_SWAP),
-                                 step_key(self.seed, step, STREAM_PERMUTATION), self.permute)
+                                 step_key(self.seed, step, STREAM_PERMUTATION), self.permute,
+                                 self.exact_substeps)
         return StepReport(int(substeps[active].max(initial=1)), float(substeps[active].mean()) if len(active) else 0.0,
                           0.0, int(swaps))
 

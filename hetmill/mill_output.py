@@ -1,0 +1,227 @@
+"""Files of a mill run: PSD table and CDF plot (Fig. 13), d50 field VTK + PNG
+(Fig. 14), tracer trajectories (Fig. 12), d50 animation, the segregation
+velocity map, the grate product (Fig. 17) and summary.json."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+from matplotlib.collections import PolyCollection  # noqa: E402
+
+from hetmill.kinematics.output import _add_cell_data, _polydata, _rings, _write  # noqa: E402
+from hetmill.mechanisms.segregation import point_size_statistics, segregation_drift  # noqa: E402
+from hetmill.screening import cdf, d50, pass_probability, row_medians  # noqa: E402
+from hetmill.solver import MillResult  # noqa: E402
+
+SIZE_GRID_M = np.geomspace(1e-4, 0.3, 241)
+
+
+def _revolution_labels(result: MillResult) -> list[str]:
+    return [f"{s / result.steps_per_revolution:g}" for s in result.history.output_steps]
+
+
+def streamline_d50(result: MillResult, sizes_by_point: np.ndarray) -> np.ndarray:
+    """d50 of every streamline (ring 0 the outermost), m."""
+    start = result.kinematics.streamline_start
+    return np.array([d50(sizes_by_point[start[k]:start[k + 1]]) for k in range(start.size - 1)])
+
+
+def summary(result: MillResult, wall_s: float | None = None) -> dict:
+    h, c = result.history, result.config
+    final = h.output_sizes[-1]
+    grate = c.grate_size_mm * 1e-3
+    rings = streamline_d50(result, final)
+    n_outer = max(1, rings.size // 4)
+    steps = h.wall_s[1:]
+    whole = np.isclose(np.mod(h.frame_steps / result.steps_per_revolution + 0.5, 1.0), 0.5)
+    total_wall = float(steps.sum()) if wall_s is None else wall_s
+    return {
+        "M": c.M, "seed": c.seed, "mechanisms": {"crushing": c.crushing, "segregation": c.segregation, "mixing": c.mixing},
+        "revolutions": result.n_steps / result.steps_per_revolution, "n_steps": result.n_steps,
+        "steps_per_revolution": result.steps_per_revolution, "n_points": int(final.shape[0]),
+        "d50_mm_at_output": dict(zip(_revolution_labels(result), [d50(s) * 1e3 for s in h.output_sizes])),
+        "d50_mm_every_revolution": (h.frame_mill_d50[whole] * 1e3).tolist(),
+        "d50_mm": d50(final) * 1e3,
+        "product_d50_mm": d50(final, pass_probability(final, grate)) * 1e3,
+        "streamline_d50_mm": (rings * 1e3).tolist(),
+        "outer_quarter_d50_mm": d50(final[:result.kinematics.streamline_start[n_outer]]) * 1e3,
+        "inner_quarter_d50_mm": d50(final[result.kinematics.streamline_start[-1 - n_outer]:]) * 1e3,
+        "cells": int(final.size), "cells_expected": int(final.shape[0] * c.M),
+        "breaks_total": int(h.breaks.sum()), "swaps_total": int(h.swaps.sum()),
+        "substeps_max": int(h.max_substeps.max()),
+        "cell_substeps_per_step_mean": float(h.cell_substeps[1:].mean()) if result.n_steps else 0.0,
+        "cell_substeps_per_s": float(h.cell_substeps.sum() / max(total_wall, 1e-12)),
+        "wall_s_loop": total_wall,
+        "wall_ms_per_step_median": float(np.median(steps) * 1e3) if steps.size else 0.0,
+        "exact_substeps": c.exact_substeps, "scheme": c.scheme,
+    }
+
+
+def write_psd(result: MillResult, out: Path) -> tuple[Path, Path]:
+    h, c = result.history, result.config
+    table = {"size_mm": SIZE_GRID_M * 1e3}
+    labels = _revolution_labels(result)
+    for label, sizes in zip(labels, h.output_sizes):
+        table[f"finer_rev_{label}"] = cdf(sizes, SIZE_GRID_M)
+    final = h.output_sizes[-1]
+    table["finer_product"] = cdf(final, SIZE_GRID_M, pass_probability(final, c.grate_size_mm * 1e-3))
+    csv = out / "psd.csv"
+    pd.DataFrame(table).to_csv(csv, index=False)
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    for label in labels:
+        ax.semilogx(table["size_mm"], table[f"finer_rev_{label}"], label=f"{label} rev")
+    ax.semilogx(table["size_mm"], table["finer_product"], "k--", label=f"product, grate {c.grate_size_mm:g} mm")
+    ax.set_xlabel("size (mm)")
+    ax.set_ylabel("mass fraction finer")
+    ax.set_xlim(0.5, 300)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(f"whole-mill PSD, M = {c.M}")
+    fig.tight_layout()
+    png = out / "psd_cdf.png"
+    fig.savefig(png, dpi=150)
+    plt.close(fig)
+    return csv, png
+
+
+def _cells(result: MillResult, values, ax, clim, cmap="viridis_r"):
+    kin = result.kinematics
+    cells = PolyCollection(_rings(kin.cell_xy, kin.cell_start), array=values, cmap=cmap, clim=clim, edgecolor="none")
+    ax.add_collection(cells)
+    ax.autoscale_view()
+    ax.set_aspect("equal")
+    return cells
+
+
+def write_d50_field(result: MillResult, out: Path) -> tuple[Path, Path]:
+    h, kin = result.history, result.kinematics
+    labels = _revolution_labels(result)
+    fields = {f"d50_mm_rev_{label}": row_medians(s) * 1e3 for label, s in zip(labels, h.output_sizes)}
+    poly = _polydata(kin.cell_xy, kin.cell_start, "polys", closed=False)
+    _add_cell_data(poly, fields)
+    vtp = _write(poly, out / "d50_field.vtp")
+    clim = (0.0, max(float(np.percentile(next(iter(fields.values())), 99)), 1.0))
+    fig, axes = plt.subplots(1, len(labels), figsize=(3.2 * len(labels), 3.4), squeeze=False)
+    for ax, label in zip(axes[0], labels):
+        cells = _cells(result, fields[f"d50_mm_rev_{label}"], ax, clim)
+        ax.set_title(f"{label} rev")
+        ax.set_xticks([])
+        ax.set_yticks([])
+    fig.colorbar(cells, ax=axes[0].tolist(), label="d50 (mm)", shrink=0.8)
+    png = out / "d50_field.png"
+    fig.savefig(png, dpi=130)
+    plt.close(fig)
+    return vtp, png
+
+
+def write_animation(result: MillResult, out: Path) -> Path:
+    """GIF of the d50 field (Pillow is in the venv), one frame per frame step."""
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    h = result.history
+    clim = (0.0, max(float(np.percentile(h.frame_d50[0] * 1e3, 99)), 1.0))
+    fig, ax = plt.subplots(figsize=(5, 4.2))
+    cells = _cells(result, h.frame_d50[0] * 1e3, ax, clim)
+    fig.colorbar(cells, ax=ax, label="d50 (mm)")
+    title = ax.set_title("")
+
+    def frame(k):
+        cells.set_array(h.frame_d50[k] * 1e3)
+        title.set_text(f"d50, revolution {h.frame_steps[k] / result.steps_per_revolution:.2f}")
+        return cells, title
+
+    animation = FuncAnimation(fig, frame, frames=len(h.frame_steps))
+    path = out / "d50.gif"
+    animation.save(path, writer=PillowWriter(fps=4))
+    plt.close(fig)
+    return path
+
+
+def write_tracers(result: MillResult, out: Path, revolutions: float = 2.0) -> tuple[Path, Path]:
+    """Tracer points and streamlines over time; the plot shows the first `revolutions`."""
+    kin, h = result.kinematics, result.history
+    ring_of_point = np.repeat(np.arange(kin.n_streamlines), kin.streamline_n_points)
+    point = h.tracer_point
+    table = {"step": np.repeat(np.arange(point.shape[0]), point.shape[1]),
+             "tracer": np.tile(np.arange(point.shape[1]), point.shape[0]),
+             "point": point.ravel(), "streamline": ring_of_point[point.ravel()],
+             "x_m": kin.point_xy[point.ravel(), 0], "y_m": kin.point_xy[point.ravel(), 1]}
+    csv = out / "tracers.csv"
+    pd.DataFrame(table).to_csv(csv, index=False)
+    shown = min(point.shape[0], int(round(revolutions * result.steps_per_revolution)) + 1)
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    for t in range(min(point.shape[1], 4)):
+        xy = kin.point_xy[point[:shown, t]]
+        ax.plot(xy[:, 0], xy[:, 1], lw=0.8, label=f"tracer {t}")
+    ax.set_aspect("equal")
+    ax.set_title(f"tracer paths, first {revolutions:g} rev")
+    ax.legend(fontsize=7)
+    revs = np.arange(point.shape[0]) / result.steps_per_revolution
+    for t in range(point.shape[1]):
+        ax2.plot(revs, ring_of_point[point[:, t]], lw=0.8)
+    ax2.set_xlabel("revolution")
+    ax2.set_ylabel("streamline (0 = outermost)")
+    ax2.set_title("streamline of each tracer")
+    fig.tight_layout()
+    png = out / "tracers.png"
+    fig.savefig(png, dpi=130)
+    plt.close(fig)
+    return csv, png
+
+
+def write_segregation_map(result: MillResult, out: Path) -> Path:
+    """û of the largest grains (arrows) over p_k, and the final d50 beside it."""
+    kin, c = result.kinematics, result.config
+    final = result.history.output_sizes[-1]
+    f = kin.point_fields
+    harmonic, _, _, largest = point_size_statistics(final)
+    grad = np.column_stack([f["grad_pk_x"], f["grad_pk_y"]])
+    drift = segregation_drift(grad, f["rho_b"], c.c0_per_s) * (1 - harmonic / largest)[:, None]
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4.5))
+    cells = _cells(result, f["kinetic_pressure"], ax, (0, float(np.percentile(f["kinetic_pressure"], 98))), "magma")
+    fig.colorbar(cells, ax=ax, label="p_k (Pa)")
+    every = max(1, kin.point_xy.shape[0] // 400)
+    xy = kin.point_xy[::every]
+    ax.quiver(xy[:, 0], xy[:, 1], drift[::every, 0], drift[::every, 1], color="c", scale_units="xy", angles="xy",
+              scale=float(np.percentile(np.hypot(*drift.T), 90)) / 0.3)
+    ax.set_title("û(s_max) = (1 − s̃/s_max) ∇p_k/(ρ_b c_o) over p_k")
+    d50_mm = row_medians(final) * 1e3
+    cells2 = _cells(result, d50_mm, ax2, (0, max(float(np.percentile(d50_mm, 99)), 1.0)))
+    fig.colorbar(cells2, ax=ax2, label="d50 (mm)")
+    ax2.set_title("final d50")
+    fig.tight_layout()
+    png = out / "segregation_map.png"
+    fig.savefig(png, dpi=130)
+    plt.close(fig)
+    return png
+
+
+def write_history(result: MillResult, out: Path) -> Path:
+    h = result.history
+    path = out / "history.csv"
+    n = h.breaks.size
+    pd.DataFrame({"step": np.arange(n), "revolution": np.arange(n) / result.steps_per_revolution, "breaks": h.breaks, "swaps": h.swaps,
+                  "max_substeps": h.max_substeps, "cell_substeps": h.cell_substeps, "wall_s": h.wall_s}).to_csv(path, index=False)
+    return path
+
+
+def write_outputs(result: MillResult, out: Path, wall_s: float | None = None, animation: bool = True) -> dict:
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    write_psd(result, out)
+    write_d50_field(result, out)
+    write_tracers(result, out)
+    write_history(result, out)
+    if result.config.segregation:
+        write_segregation_map(result, out)
+    if animation:
+        write_animation(result, out)
+    info = summary(result, wall_s)
+    (out / "summary.json").write_text(json.dumps(info, indent=2))
+    return info

@@ -1,0 +1,49 @@
+"""Particle-size distributions of equal-mass cells and the grate (SPEC §5, Eq. 20–21).
+
+Every heterarchical cell has the same mass, so a mass fraction is a (weighted)
+cell count and d50 is the (weighted) median size.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def pass_probability(sizes, grate_size: float):
+    """Eq. 20 as SPEC §5 corrects it: p = ⟨1 − s/s_g⟩², zero above s_g."""
+    if not grate_size > 0:
+        raise ValueError(f"grate size must be positive (got {grate_size})")
+    return np.maximum(1.0 - np.asarray(sizes) / grate_size, 0.0) ** 2
+
+
+def weighted_quantile(sizes, q: float, weights=None) -> float:
+    """Size below which a fraction q of the (weighted) mass lies."""
+    s = np.ravel(sizes)
+    if weights is None:  # equal masses: the order statistic, by partition (no full sort)
+        k = max(int(np.ceil(q * s.size)) - 1, 0)
+        return float(np.partition(s, k)[k])
+    w = np.ravel(weights)
+    order = np.argsort(s, kind="stable")
+    s, w = s[order], w[order]
+    total = w.sum()
+    if total <= 0:
+        return float("nan")
+    cumulative = np.cumsum(w) / total
+    return float(s[min(np.searchsorted(cumulative, q), s.size - 1)])
+
+
+def d50(sizes, weights=None) -> float:
+    return weighted_quantile(sizes, 0.5, weights)
+
+
+def cdf(sizes, grid, weights=None) -> np.ndarray:
+    """Mass fraction finer than every size of `grid`."""
+    s = np.ravel(sizes)
+    w = np.ones_like(s) if weights is None else np.ravel(weights)
+    order = np.argsort(s, kind="stable")
+    cumulative = np.concatenate([[0.0], np.cumsum(w[order])])
+    return cumulative[np.searchsorted(s[order], grid, side="right")] / cumulative[-1]
+
+
+def row_medians(sizes) -> np.ndarray:
+    """d50 of every row (point) of an (N, M) array of equal-mass cells."""
+    return np.median(sizes, axis=1)

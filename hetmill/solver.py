@@ -1,0 +1,327 @@
+"""The mill time loop: advection, crushing, segregation + mixing (SPEC §2–§4, §6).
+
+One step of Δt = T_rev / steps_per_revolution (the kinematics' Δt), in this
+operator-split order:
+  1. advection: every ring's offset moves one point along the flow (exact);
+  2. crushing at the points where the cells now sit (SPEC §4);
+  3. segregation + mixing as one combined swap pass (SPEC §3) on the same
+     positions: the swap scheme keeps every swap probability ≤ p_max = 1/2
+     by local sub-steps (per edge), or, with exact_substeps, takes the
+     closed-form limit of those sub-steps (one draw per pair).
+A mechanism switched off is skipped entirely: no mixing, no D (P and γ̇ never
+read); no segregation, ∇p_k never read; no crushing, v' never read.
+
+All random draws are counter-based (seed, step, stream, index): the result
+does not depend on the thread count, and a run resumed from a checkpoint
+(written every revolution) continues exactly as an uninterrupted one.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from hetmill.kinematics.pipeline import KinematicsResult
+from hetmill.mechanisms.crushing import N_PROPERTIES, CrushingParameters, KineticCrushing
+from hetmill.mechanisms.mixing import diffusivity
+from hetmill.mechanisms.segregation import point_size_statistics
+from hetmill.mechanisms.swaps import PairScheme, SwapInputs, make_scheme
+from hetmill.progress import Progress
+from hetmill.provenance import params_hash
+from hetmill.screening import d50, row_medians
+from hetmill.state import MillState
+
+TRACER_ROW = N_PROPERTIES  # carried row holding the tracer id (−1: none)
+
+
+@dataclass(frozen=True)
+class MillConfig:
+    """One mill run. SI inside; keys that are not SI name their unit."""
+
+    M: int = 100
+    seed: int = 1
+    crushing: bool = True
+    segregation: bool = True
+    mixing: bool = True
+    scheme: str = "pair"                 # swap scheme of SPEC §3
+    exact_substeps: bool = True          # pair scheme: closed-form limit of the sub-steps
+    p_max: float = 0.5                   # largest swap probability per (sub-)step
+    revolutions: float = 13.0            # used when no operating point is given
+    throughput_t_per_h: float | None = None   # operating point: all three or none
+    speed_rpm: float | None = None
+    charge_mass_t: float | None = None        # the whole 3-D mill's charge, not the DEM slab
+    output_revolutions: tuple = (0.0, 0.25, 1.0, 4.0, 13.0)
+    frames_per_revolution: int = 4       # d50 field frames for the animation
+    feed_size_min_mm: float = 10.0
+    feed_size_max_mm: float = 250.0
+    c0_per_s: float = 0.05               # segregation rate c_o (Table 3)
+    mixing_l: float = 10.0               # l of Eq. 9 (Table 3)
+    grate_size_mm: float = 50.0
+    n_tracers: int = 12
+    crushing_law: dict = field(default_factory=dict)  # CrushingParameters overrides (SI)
+
+    def __post_init__(self):
+        if self.M < 1:
+            raise ValueError(f"mill: M must be at least 1 (got {self.M})")
+        op = (self.throughput_t_per_h, self.speed_rpm, self.charge_mass_t)
+        if any(v is not None for v in op) and not all(v is not None and v > 0 for v in op):
+            raise ValueError("mill: the operating point needs throughput_t_per_h, speed_rpm and charge_mass_t, "
+                             f"all positive (got {op})")
+        if not self.revolutions > 0:
+            raise ValueError(f"mill: revolutions must be positive (got {self.revolutions})")
+        if not 0 < self.feed_size_min_mm <= self.feed_size_max_mm:
+            raise ValueError("mill: need 0 < feed_size_min_mm <= feed_size_max_mm")
+        if not 0 < self.p_max <= 1:
+            raise ValueError(f"mill: p_max must lie in (0, 1] (got {self.p_max})")
+        CrushingParameters.from_dict(self.crushing_law)  # fail early on a bad key
+
+    @classmethod
+    def from_dict(cls, values: dict) -> "MillConfig":
+        known = set(cls.__dataclass_fields__)
+        unknown = set(values) - known
+        if unknown:
+            raise ValueError(f"mill: unknown keys {sorted(unknown)}")
+        values = dict(values)
+        if "output_revolutions" in values:
+            values["output_revolutions"] = tuple(float(r) for r in values["output_revolutions"])
+        return cls(**values)
+
+    def residence_revolutions(self) -> float:
+        """Charge mass / mass through per revolution, or the configured number."""
+        if self.throughput_t_per_h is None:
+            return self.revolutions
+        tonnes_per_revolution = self.throughput_t_per_h / (60.0 * self.speed_rpm)
+        return self.charge_mass_t / tonnes_per_revolution
+
+    def hash(self) -> str:
+        return params_hash(asdict(self))
+
+
+@dataclass
+class MillHistory:
+    """What the loop records (all by point, not slot), kept in the checkpoint."""
+
+    output_steps: np.ndarray      # steps of the PSD snapshots
+    output_sizes: np.ndarray      # (n_outputs, N, M) m, by point
+    frame_steps: np.ndarray
+    frame_d50: np.ndarray         # (n_frames, N) m, d50 of every point
+    frame_mill_d50: np.ndarray    # (n_frames,) whole-mill d50, m
+    tracer_point: np.ndarray      # (n_steps + 1, n_tracers) point of each tracer cell
+    breaks: np.ndarray            # (n_steps + 1,) breaks in each step
+    swaps: np.ndarray
+    max_substeps: np.ndarray      # (n_steps + 1,) largest per-edge sub-steps of the step
+    cell_substeps: np.ndarray     # (n_steps + 1,) Σ over active edges of sub-steps × M
+    wall_s: np.ndarray            # (n_steps + 1,) wall time of each step
+
+    def arrays(self) -> dict:
+        return {f"history_{k}": v for k, v in self.__dict__.items()}
+
+    @classmethod
+    def from_arrays(cls, arrays: dict) -> "MillHistory":
+        return cls(**{k[8:]: v for k, v in arrays.items() if k.startswith("history_")})
+
+
+@dataclass
+class MillResult:
+    config: MillConfig
+    kinematics: KinematicsResult
+    state: MillState
+    history: MillHistory
+    n_steps: int
+    steps_per_revolution: float
+
+    @property
+    def final_sizes_by_point(self) -> np.ndarray:
+        return self.state.at_points(self.state.sizes)
+
+
+def _check_fields(kin: KinematicsResult, config: MillConfig):
+    needed = ["rho_b"]
+    if config.crushing:
+        needed.append("fluctuating_velocity")
+    if config.segregation:
+        needed += ["grad_pk_x", "grad_pk_y"]
+    if config.mixing:
+        needed += ["shear_rate", "pressure"]
+    for name in needed:
+        values = kin.point_fields.get(name)
+        if values is None:
+            raise ValueError(f"kinematics: point field {name!r} is missing")
+        if not np.all(np.isfinite(values)):
+            raise ValueError(f"kinematics: point field {name!r} has non-finite values")
+
+
+class MillSolver:
+    """Builds the mechanisms for one kinematics result and advances a MillState."""
+
+    def __init__(self, kin: KinematicsResult, config: MillConfig):
+        _check_fields(kin, config)
+        self.kin = kin
+        self.config = config
+        self.graph = kin.graph()
+        self.steps_per_revolution = 2 * np.pi / kin.omega / kin.dt
+        self.n_steps = int(round(config.residence_revolutions() * self.steps_per_revolution))
+        f = kin.point_fields
+        self.law = KineticCrushing(CrushingParameters.from_dict({"rho_m": kin.rho_m, **config.crushing_law}),
+                                   config.seed) if config.crushing else None
+        self.fluctuating_velocity = f["fluctuating_velocity"] if config.crushing else None
+        self.grad_pk = np.column_stack([f["grad_pk_x"], f["grad_pk_y"]]) if config.segregation else None
+        size_range = (1e-5, config.feed_size_max_mm * 1e-3)
+        options = {"exact_substeps": config.exact_substeps} if config.scheme == "pair" else {}
+        self.swaps = (make_scheme(config.scheme, self.graph, config.seed, config.M, size_range,
+                                  p_max=config.p_max, **options)
+                      if (config.segregation or config.mixing) else None)
+
+    def initial_state(self) -> MillState:
+        c = self.config
+        state = MillState.feed(self.kin.streamline_start, c.M, (c.feed_size_min_mm * 1e-3, c.feed_size_max_mm * 1e-3),
+                               N_PROPERTIES + 1, c.seed)
+        if self.law is not None:
+            self.law.initial_properties(state.sizes, state.carried)
+        state.carried[TRACER_ROW] = -1.0
+        # tracers: one cell per streamline in turn, at a random slot of that ring
+        rng = np.random.default_rng([c.seed, 7])
+        start = state.streamline_start
+        for t in range(c.n_tracers):
+            ring = t % (start.size - 1)
+            slot = rng.integers(start[ring], start[ring + 1])
+            state.carried[TRACER_ROW, slot, rng.integers(c.M)] = t
+        return state
+
+    def new_history(self, state: MillState) -> MillHistory:
+        c, n = self.config, self.n_steps
+        revs = sorted({min(r, n / self.steps_per_revolution) for r in c.output_revolutions} | {n / self.steps_per_revolution})
+        output_steps = np.unique(np.round(np.array(revs) * self.steps_per_revolution).astype(np.int64))
+        frame_steps = np.unique(np.round(np.arange(0, n / self.steps_per_revolution + 1e-9, 1 / c.frames_per_revolution)
+                                         * self.steps_per_revolution).astype(np.int64))
+        frame_steps = np.unique(np.append(frame_steps[frame_steps <= n], n))
+        N = state.sizes.shape[0]
+        h = MillHistory(output_steps, np.zeros((output_steps.size, N, c.M)), frame_steps,
+                        np.zeros((frame_steps.size, N)), np.zeros(frame_steps.size),
+                        np.full((n + 1, c.n_tracers), -1, dtype=np.int64), np.zeros(n + 1, dtype=np.int64), np.zeros(n + 1, dtype=np.int64),
+                        np.zeros(n + 1, dtype=np.int64), np.zeros(n + 1), np.zeros(n + 1))
+        self._record(state, h)
+        return h
+
+    def swap_inputs(self, state: MillState, slot_of_point: np.ndarray) -> SwapInputs:
+        """ρ_b, ∇p_k and D at the points; D (Eq. 9) from the current local mean size."""
+        f = self.kin.point_fields
+        D = None
+        if self.config.mixing:
+            _, mean_size, _, _ = point_size_statistics(state.sizes)
+            D = diffusivity(mean_size[slot_of_point], f["shear_rate"], f["pressure"], self.kin.rho_m, self.config.mixing_l)
+        return SwapInputs(f["rho_b"], self.grad_pk, self.config.c0_per_s, D)
+
+    def step(self, state: MillState, history: MillHistory) -> None:
+        began = time.perf_counter()
+        state.advect()
+        n = state.step
+        if self.law is not None:
+            history.breaks[n] = self.law.crush(state.sizes, state.carried,
+                                               self.fluctuating_velocity[state.point_of_slot()], self.kin.dt, n)
+        if self.swaps is not None:
+            slot_of_point = state.slot_of_point()
+            inputs = self.swap_inputs(state, slot_of_point)
+            if isinstance(self.swaps, PairScheme):
+                report = self.swaps.advance(state.sizes, state.carried, self.kin.dt, inputs, n, slot_of_point)
+                n_active = len(self.swaps.classes[self.swaps.active_class(n)])
+            else:  # the paper scheme works by point: gather, advance, scatter back
+                sizes, carried = state.sizes[slot_of_point], state.carried[:, slot_of_point]
+                report = self.swaps.advance(sizes, carried, self.kin.dt, inputs, n)
+                state.sizes[slot_of_point], state.carried[:, slot_of_point] = sizes, carried
+                n_active = state.sizes.shape[0]
+            history.swaps[n] = report.swaps
+            history.max_substeps[n] = report.max_substeps
+            history.cell_substeps[n] = report.mean_substeps * n_active * self.config.M
+        self._record(state, history)
+        history.wall_s[n] = time.perf_counter() - began
+
+    def _record(self, state: MillState, h: MillHistory) -> None:
+        n = state.step
+        if self.config.n_tracers:
+            slot, z = np.nonzero(state.carried[TRACER_ROW] >= 0)
+            ids = state.carried[TRACER_ROW, slot, z].astype(np.int64)
+            h.tracer_point[n, ids] = state.point_of_slot()[slot]
+        hit = np.flatnonzero(h.output_steps == n)
+        if hit.size:
+            h.output_sizes[hit[0]] = state.at_points(state.sizes)
+        hit = np.flatnonzero(h.frame_steps == n)
+        if hit.size:
+            h.frame_d50[hit[0]] = state.at_points(row_medians(state.sizes))
+            h.frame_mill_d50[hit[0]] = d50(state.sizes)
+
+
+def _checkpoint_extra(config: MillConfig, history: MillHistory) -> dict:
+    return {"config_hash": np.array(config.hash()), **history.arrays()}
+
+
+def run_mill(kin: KinematicsResult, config: MillConfig, checkpoint: Path | None = None,
+             stop_after_step: int | None = None, progress: bool = True) -> MillResult:
+    """Run (or resume) one mill. checkpoint: file written at every whole revolution
+    and read at start when it exists and belongs to the same config. stop_after_step
+    ends the loop early (an interruption, for the resume test)."""
+    solver = MillSolver(kin, config)
+    state = history = None
+    if checkpoint is not None and Path(checkpoint).is_file():
+        state, extra = MillState.load(checkpoint)
+        if str(extra["config_hash"]) != config.hash() or state.sizes.shape != (kin.point_xy.shape[0], config.M):
+            raise ValueError(f"checkpoint {checkpoint} belongs to another run; delete it or change --out")
+        history = MillHistory.from_arrays(extra)
+    if state is None:
+        state = solver.initial_state()
+        history = solver.new_history(state)
+    last = solver.n_steps if stop_after_step is None else min(stop_after_step, solver.n_steps)
+    per_revolution = solver.steps_per_revolution
+    with Progress(solver.n_steps, f"mill M={config.M}") if progress else _NoProgress() as bar:
+        while state.step < last:
+            solver.step(state, history)
+            bar.update(state.step)
+            whole = int(state.step // per_revolution) != int((state.step - 1) // per_revolution)
+            if checkpoint is not None and (whole or state.step == solver.n_steps):
+                state.save(checkpoint, _checkpoint_extra(config, history))
+    return MillResult(config, kin, state, history, solver.n_steps, per_revolution)
+
+
+class _NoProgress:
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+    def update(self, done):
+        pass
+
+
+def resolve_run(config: dict, run: str | None) -> tuple[dict, str | None]:
+    """MillConfig keys of one run: `mill_solver` defaults updated by runs[run]
+    (its `source` names the DEM mill; `kinematics` a file). A file without
+    `runs:` is one flat run."""
+    if "runs" not in config:
+        values = dict(config)
+        return values, values.pop("kinematics", None)
+    runs = config["runs"] or {}
+    if run is None:
+        if len(runs) != 1:
+            raise ValueError(f"the config has runs {sorted(runs)}: choose one with --run")
+        run = next(iter(runs))
+    if run not in runs:
+        raise ValueError(f"no run {run!r} under runs: (have {sorted(runs)})")
+    values = {**(config.get("mill_solver") or {}), **runs[run]}
+    values.pop("source", None)
+    return values, values.pop("kinematics", None)
+
+
+def load_run_config(path, run: str | None = None) -> tuple[MillConfig, str | None]:
+    import yaml
+
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"mill config {path} does not exist")
+    values, kinematics = resolve_run(yaml.safe_load(path.read_text()) or {}, run)
+    try:
+        return MillConfig.from_dict(values), kinematics
+    except TypeError as error:
+        raise ValueError(f"{path}: {error}") from None

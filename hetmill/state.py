@@ -1,0 +1,99 @@
+"""The mill's heterarchical state on ring buffers (SPEC §2).
+
+Storage is by *slot*: slot j of streamline k always holds the same material
+(up to swaps). Each step the material moves one point along its closed loop,
+which is one increment of that streamline's offset: slot j (local index
+j − start_k) sits at point start_k + (j − start_k + offset_k) mod N_k. The
+state is never copied to advect it.
+
+Arrays: sizes (N, M) m, carried (K, N, M): rows 0..K−1 are the crushing law's
+quenched properties followed by the tracer id (−1: not a tracer). Every cell
+has the same mass, so a cell count is a mass.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from numba import njit, prange
+
+from hetmill.rng import STREAM_INIT, step_key, uniform
+
+
+@njit(parallel=True, cache=True)
+def _feed(sizes, key, log_lo, log_hi):
+    """Log-uniform sizes, independently at every cell (so placed at random along z)."""
+    n_points, n_cells = sizes.shape
+    for i in prange(n_points):
+        for z in range(n_cells):
+            sizes[i, z] = np.exp(log_lo + (log_hi - log_lo) * uniform(key, i * n_cells + z))
+
+
+@dataclass
+class MillState:
+    sizes: np.ndarray             # (N, M) m, by slot
+    carried: np.ndarray           # (K, N, M), by slot
+    offsets: np.ndarray           # (n_streamlines,) int64, advection offset of each ring
+    streamline_start: np.ndarray  # (n_streamlines + 1,) CSR offsets of the rings
+    step: int = 0
+
+    @classmethod
+    def feed(cls, streamline_start, M: int, size_range, n_carried: int, seed: int) -> "MillState":
+        """Every point gets M cells drawn log-uniformly in size_range (m); carried rows zero."""
+        lo, hi = size_range
+        if not (0 < lo <= hi):
+            raise ValueError(f"feed: need 0 < s_lo <= s_hi (got {size_range})")
+        if M < 1:
+            raise ValueError(f"M (cells per point) must be at least 1 (got {M})")
+        start = np.asarray(streamline_start, dtype=np.int64)
+        n = int(start[-1])
+        sizes = np.empty((n, M))
+        _feed(sizes, step_key(seed, 0, STREAM_INIT), np.log(lo), np.log(hi))
+        carried = np.zeros((n_carried, n, M))
+        return cls(sizes, carried, np.zeros(start.size - 1, dtype=np.int64), start)
+
+    @property
+    def ring_lengths(self) -> np.ndarray:
+        return np.diff(self.streamline_start)
+
+    def advect(self) -> None:
+        """Every ring moves one point along the flow: an offset, no copy."""
+        self.offsets = (self.offsets + 1) % self.ring_lengths
+        self.step += 1
+
+    def point_of_slot(self) -> np.ndarray:
+        """(N,) index of the point where each slot sits now."""
+        start = self.streamline_start
+        ring = np.repeat(np.arange(start.size - 1), self.ring_lengths)
+        local = np.arange(start[-1]) - start[ring]
+        return start[ring] + (local + self.offsets[ring]) % self.ring_lengths[ring]
+
+    def slot_of_point(self) -> np.ndarray:
+        """(N,) index of the slot sitting at each point (inverse of point_of_slot)."""
+        inverse = np.empty(int(self.streamline_start[-1]), dtype=np.int64)
+        inverse[self.point_of_slot()] = np.arange(inverse.size)
+        return inverse
+
+    def at_points(self, values: np.ndarray) -> np.ndarray:
+        """A per-slot array (first axis N) reordered by point, for output only."""
+        return values[self.slot_of_point()]
+
+    def save(self, path: Path, extra: dict | None = None) -> Path:
+        """Atomic write: a checkpoint under its final name is always complete."""
+        path = Path(path)
+        tmp = path.with_name(path.name + ".tmp.npz")
+        np.savez(tmp, sizes=self.sizes, carried=self.carried, offsets=self.offsets,
+                 streamline_start=self.streamline_start, step=self.step, **(extra or {}))
+        tmp.replace(path)
+        return path
+
+    @classmethod
+    def load(cls, path: Path) -> tuple["MillState", dict]:
+        with np.load(path, allow_pickle=False) as data:
+            state = cls(data["sizes"].copy(), data["carried"].copy(), data["offsets"].copy(),
+                        data["streamline_start"].copy(), int(data["step"]))
+            extra = {k: data[k] for k in data.files
+                     if k not in ("sizes", "carried", "offsets", "streamline_start", "step")}
+        return state, extra
