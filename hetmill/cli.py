@@ -42,7 +42,7 @@ def _mill(args) -> int:
     from hetmill.provenance import write_run_json
     from hetmill.solver import load_run_config, run_mill
 
-    config, kinematics_path = load_run_config(args.config, args.run)
+    config, kinematics_path = load_run_config(args.config, args.run_name)
     kinematics_path = args.kinematics or kinematics_path
     if kinematics_path is None:
         raise ValueError(f"{args.config}: no kinematics file (give `kinematics:` or --kinematics)")
@@ -87,7 +87,7 @@ def build_parser() -> argparse.ArgumentParser:
     summary.set_defaults(run=_validation_summary)
     mill = verbs.add_parser("mill", help="crushing + segregation + mixing along the streamlines of a mill (SPEC §4)")
     mill.add_argument("config", help="YAML: mill_solver defaults and runs (the pipeline config), or one flat run")
-    mill.add_argument("--run", help="name under `runs:` (needed when the file has several)")
+    mill.add_argument("--run", dest="run_name", help="name under `runs:` (needed when the file has several)")
     mill.add_argument("--kinematics", help="kinematics.npz (overrides the file's `kinematics:`)")
     mill.add_argument("--out", required=True, help="output folder (a checkpoint there is resumed)")
     mill.add_argument("--no-animation", action="store_true", help="skip the d50 GIF")

@@ -60,7 +60,18 @@ def summary(result: MillResult, wall_s: float | None = None) -> dict:
         "wall_s_loop": total_wall,
         "wall_ms_per_step_median": float(np.median(steps) * 1e3) if steps.size else 0.0,
         "exact_substeps": c.exact_substeps, "scheme": c.scheme,
+        "tracer_streamline_changes_per_revolution": tracer_jumps(result),
     }
+
+
+def tracer_jumps(result: MillResult) -> float:
+    """Mean number of streamline changes of one tracer cell per revolution (zero
+    without segregation and mixing: advection alone keeps a cell on its ring)."""
+    kin, point = result.kinematics, result.history.tracer_point
+    if point.shape[1] == 0 or result.n_steps == 0:
+        return 0.0
+    ring = np.repeat(np.arange(kin.n_streamlines), kin.streamline_n_points)[point]
+    return float(np.count_nonzero(np.diff(ring, axis=0)) / point.shape[1] / (result.n_steps / result.steps_per_revolution))
 
 
 def write_psd(result: MillResult, out: Path) -> tuple[Path, Path]:

@@ -1,0 +1,118 @@
+"""The AG-mill studies of issue 6 on the DEM kinematics: mechanism comparison (Fig. 15),
+M comparison (Fig. 16), seed spread, sub-step check and the rounding of N_k.
+
+    /work/main/.venv/bin/python benchmarks/mill_study.py KINEMATICS_NPZ STUDY [STUDY ...]
+    STUDY: mechanisms | M | timestep | rounding (rounding also needs FIELDS_NPZ as --fields)
+
+Each study appends rows to benchmarks/mill_study.csv (one row per run, the run's
+summary.json keys) and redraws benchmarks/mill_<study>.png. Timings are single runs on
+a shared 2-core machine; the wall column is the time loop only.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))
+from hetmill.kinematics import GridFields, KinematicsResult, run_kinematics  # noqa: E402
+from hetmill.mill_output import SIZE_GRID_M, summary  # noqa: E402
+from hetmill.screening import cdf  # noqa: E402
+from hetmill.solver import MillConfig, run_mill  # noqa: E402
+
+TABLE = HERE / "mill_study.csv"
+MECHANISMS = {"crush": (True, False, False), "crush+mix": (True, False, True),
+              "crush+seg": (True, True, False), "all three": (True, True, True)}
+
+
+def one_run(kin, study, label, **options):
+    config = MillConfig(output_revolutions=(0, 1, 13), n_tracers=24, **options)
+    began = time.perf_counter()
+    result = run_mill(kin, config, progress=False)
+    wall = time.perf_counter() - began
+    info = summary(result, wall)
+    row = {"study": study, "label": label, **{k: v for k, v in info.items() if not isinstance(v, (dict, list))},
+           "crushing": config.crushing, "segregation": config.segregation, "mixing": config.mixing,
+           "p_max": config.p_max, "d50_mm_every_revolution": json.dumps([round(v, 3) for v in info["d50_mm_every_revolution"]]),
+           "ring_lengths": json.dumps(np.asarray(kin.streamline_n_points).tolist())}
+    print(f"{study:10s} {label:22s} M={config.M:5d} seed={config.seed} d50={info['d50_mm']:.2f} mm "
+          f"rev1={info['d50_mm_every_revolution'][1]:.2f} outer={info['outer_quarter_d50_mm']:.2f} "
+          f"inner={info['inner_quarter_d50_mm']:.2f} wall={wall:.1f}s", flush=True)
+    pd.DataFrame([row]).to_csv(TABLE, mode="a", header=not TABLE.exists(), index=False)
+    return result
+
+
+def cdf_plot(results: dict, path: Path, title: str):
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    for label, result in results.items():
+        ax.semilogx(SIZE_GRID_M * 1e3, cdf(result.history.output_sizes[-1], SIZE_GRID_M), label=label)
+    first = next(iter(results.values()))
+    ax.semilogx(SIZE_GRID_M * 1e3, cdf(first.history.output_sizes[0], SIZE_GRID_M), "k:", label="feed")
+    ax.set_xlim(0.5, 300)
+    ax.set_xlabel("size (mm)")
+    ax.set_ylabel("mass fraction finer")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
+
+
+def study_mechanisms(kin, seeds=(1, 2, 3)):
+    results = {}
+    for seed in seeds:
+        for label, (c, s, m) in MECHANISMS.items():
+            r = one_run(kin, "mechanisms", label, M=100, seed=seed, crushing=c, segregation=s, mixing=m)
+            if seed == seeds[0]:
+                results[label] = r
+    cdf_plot(results, HERE / "mill_mechanisms.png", "AG mill after 13 rev, M = 100 (Fig. 15)")
+
+
+def study_M(kin):
+    results = {f"M = {M}": one_run(kin, "M", f"M={M}", M=M) for M in (10, 100, 1000)}
+    cdf_plot(results, HERE / "mill_M.png", "AG mill, all three mechanisms, 13 rev (Fig. 16)")
+
+
+def study_timestep(kin):
+    for seed in (1, 2, 3):
+        one_run(kin, "timestep", "exact", M=10, seed=seed)
+    for p_max in (0.5, 0.25):
+        one_run(kin, "timestep", f"bounded p_max={p_max}", M=10, exact_substeps=False, p_max=p_max)
+
+
+def study_rounding(fields_npz, n_streamlines=20):
+    fields = GridFields.from_npz(fields_npz)
+    for steps in (180, 200, 220):
+        kin = run_kinematics(fields, n_streamlines, steps)
+        for label, (c, s, m) in (("crush", MECHANISMS["crush"]), ("crush+seg", MECHANISMS["crush+seg"])):
+            one_run(kin, "rounding", f"{label} {steps}/rev", M=100, crushing=c, segregation=s, mixing=m)
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("kinematics")
+    parser.add_argument("studies", nargs="+", choices=["mechanisms", "M", "timestep", "rounding"])
+    parser.add_argument("--fields")
+    args = parser.parse_args()
+    kin = KinematicsResult.load(args.kinematics)
+    for study in args.studies:
+        if study == "rounding":
+            study_rounding(args.fields)
+        else:
+            globals()[f"study_{study}"](kin)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,162 @@
+"""The mill stage on a small synthetic kinematics (tests/conftest.py): ring buffers,
+operating point, conservation, mechanisms, determinism, checkpoints, grate, CLI."""
+import re
+
+import numba
+import numpy as np
+import pytest
+import yaml
+
+from hetmill.cli import main
+from hetmill.graph import CellGraph
+from hetmill.mechanisms.swaps import PairScheme, SwapInputs
+from hetmill.screening import cdf, d50, pass_probability
+from hetmill.solver import MillConfig, MillSolver, load_run_config, run_mill
+from hetmill.state import MillState
+
+FAST = dict(M=16, output_revolutions=(0, 1, 3), revolutions=3, frames_per_revolution=2)
+
+
+def test_advection_is_an_offset_along_the_rings():
+    state = MillState.feed(np.array([0, 3, 7]), 2, (0.01, 0.1), 1, seed=1)
+    sizes = state.sizes.copy()
+    assert np.array_equal(state.point_of_slot(), np.arange(7))
+    state.advect()
+    assert np.array_equal(state.point_of_slot(), [1, 2, 0, 4, 5, 6, 3])
+    assert np.array_equal(state.slot_of_point()[state.point_of_slot()], np.arange(7))
+    assert np.array_equal(state.sizes, sizes)  # nothing copied or moved
+    for _ in range(11):  # 12 = lcm(3, 4) steps bring every ring back
+        state.advect()
+    assert np.array_equal(state.point_of_slot(), np.arange(7))
+
+
+def test_revolutions_from_the_operating_point():
+    paper = MillConfig(throughput_t_per_h=600, speed_rpm=13.5, charge_mass_t=10.5)
+    assert paper.residence_revolutions() == pytest.approx(14.18, abs=0.01)
+    assert MillConfig(revolutions=13).residence_revolutions() == 13
+    with pytest.raises(ValueError, match="operating point"):
+        MillConfig(throughput_t_per_h=600, speed_rpm=13.5)
+
+
+def test_every_step_moves_whole_cells_and_conserves_every_size(mill_kinematics):
+    """Without crushing, the multiset of (size, σ_c, ξ) triples is the same after
+    every step: swaps move the whole cell, no cell is made or lost."""
+    config = MillConfig(crushing=False, **FAST)
+    solver = MillSolver(mill_kinematics, config)
+    state = solver.initial_state()
+    state.carried[0] = state.sizes * 7.0  # a property tied to each cell
+    history = solver.new_history(state)
+    before = np.sort(state.sizes, axis=None)
+    for _ in range(60):
+        solver.step(state, history)
+        assert np.array_equal(np.sort(state.sizes, axis=None), before)
+    assert history.swaps.sum() > 0
+    assert np.array_equal(state.carried[0], state.sizes * 7.0)
+
+
+def test_crushing_conserves_cells_and_only_makes_smaller_sizes(mill_kinematics):
+    result = run_mill(mill_kinematics, MillConfig(**FAST), progress=False)
+    first, last = result.history.output_sizes[0], result.history.output_sizes[-1]
+    assert last.shape == first.shape and np.all(last > 0)
+    assert np.sort(last, axis=None).sum() < np.sort(first, axis=None).sum()
+    assert result.history.breaks.sum() > 0
+
+
+def test_crushing_alone_stalls_and_the_rim_is_finer(mill_kinematics):
+    result = run_mill(mill_kinematics, MillConfig(segregation=False, mixing=False, **FAST), progress=False)
+    h = result.history
+    one, three = (d50(h.output_sizes[k]) for k in (1, 2))
+    assert d50(h.output_sizes[0]) > 1.1 * one
+    assert abs(three - one) / one < 0.02
+    start = mill_kinematics.streamline_start
+    outer, inner = d50(h.output_sizes[-1][:start[1]]), d50(h.output_sizes[-1][start[-2]:])
+    assert outer < inner
+
+
+def test_tracers_change_streamline_only_with_segregation_or_mixing(mill_kinematics):
+    ring = np.repeat(np.arange(mill_kinematics.n_streamlines), mill_kinematics.streamline_n_points)
+    alone = run_mill(mill_kinematics, MillConfig(segregation=False, mixing=False, **FAST), progress=False)
+    assert np.all(np.diff(ring[alone.history.tracer_point], axis=0) == 0)
+    assert np.all(alone.history.tracer_point >= 0)
+    mixed = run_mill(mill_kinematics, MillConfig(segregation=False, **FAST), progress=False)
+    assert np.count_nonzero(np.diff(ring[mixed.history.tracer_point], axis=0)) > 0
+
+
+def test_same_seed_same_result_with_one_and_two_threads(mill_kinematics):
+    runs = []
+    for threads in (1, 2):
+        numba.set_num_threads(threads)
+        runs.append(run_mill(mill_kinematics, MillConfig(seed=5, **FAST), progress=False))
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    assert np.array_equal(runs[0].state.sizes, runs[1].state.sizes)
+    assert np.array_equal(runs[0].state.carried, runs[1].state.carried)
+    other = run_mill(mill_kinematics, MillConfig(seed=6, **FAST), progress=False)
+    assert not np.array_equal(other.state.sizes, runs[0].state.sizes)
+
+
+def test_checkpoint_resume_gives_the_uninterrupted_result(mill_kinematics, tmp_path):
+    config = MillConfig(seed=3, **FAST)
+    whole = run_mill(mill_kinematics, config, checkpoint=tmp_path / "a.npz", progress=False)
+    cut = tmp_path / "b.npz"
+    interrupted = run_mill(mill_kinematics, config, checkpoint=cut, stop_after_step=int(1.5 * 40), progress=False)
+    assert interrupted.state.step == 60
+    resumed = run_mill(mill_kinematics, config, checkpoint=cut, progress=False)
+    assert np.array_equal(resumed.state.sizes, whole.state.sizes)
+    assert np.array_equal(resumed.state.carried, whole.state.carried)
+    assert np.array_equal(resumed.state.offsets, whole.state.offsets)
+    assert np.array_equal(resumed.history.output_sizes, whole.history.output_sizes)
+    assert np.array_equal(resumed.history.tracer_point, whole.history.tracer_point)
+    with pytest.raises(ValueError, match="another run"):
+        run_mill(mill_kinematics, MillConfig(seed=4, **FAST), checkpoint=cut, progress=False)
+
+
+def test_exact_substeps_are_the_limit_of_many_substeps():
+    """Two points, one edge, M cells paired by z: the closed form and the
+    sub-stepped chain give the same swapped fraction."""
+    graph = CellGraph(volumes=np.ones(2), centres=np.array([[0.0, 0.0], [1.0, 0.0]]), edges=np.array([[0, 1]]),
+                      edge_lengths=np.ones(1), edge_normals=np.array([[1.0, 0.0]]))
+    inputs = SwapInputs(rho_b=np.ones(2), grad_pk=np.array([[0.4, 0.0], [0.4, 0.0]]), c0=1.0,
+                        diffusivity=np.full(2, 0.3))
+    M = 20000
+    fractions = []
+    for exact in (True, False):
+        sizes = np.empty((2, M))
+        sizes[0], sizes[1] = 0.002, 0.001  # large grains on the low side: they drift across
+        scheme = PairScheme(graph, seed=2, exact_substeps=exact, p_max=0.02)
+        report = scheme.advance(sizes, np.zeros((0, 2, M)), 1.0, inputs, step=0)
+        fractions.append(np.mean(sizes[0] == 0.001))
+    assert report.max_substeps > 10
+    assert fractions[0] == pytest.approx(fractions[1], abs=0.02)
+    face_harmonic = 2 / (1 / 0.002 + 1 / 0.001)  # s̃ at the face: harmonic mean of both points'
+    forward, back = 0.4 * face_harmonic * (1000 - 500) + 0.3, 0.3  # r_A, r_B per Δt = 1 s
+    assert fractions[0] == pytest.approx(forward / (forward + back) * (1 - np.exp(-(forward + back))), abs=0.015)
+
+
+def test_grate_and_size_distribution_utilities():
+    assert pass_probability([0.0, 0.025, 0.05, 0.2], 0.05) == pytest.approx([1.0, 0.25, 0.0, 0.0])
+    sizes = np.array([1.0, 2.0, 3.0, 4.0])
+    assert d50(sizes) == 2.0
+    assert d50(sizes, weights=np.array([0.0, 0.0, 1.0, 1.0])) == 3.0
+    assert cdf(sizes, np.array([0.5, 2.0, 10.0])) == pytest.approx([0.0, 0.5, 1.0])
+    with pytest.raises(ValueError, match="grate"):
+        pass_probability(sizes, 0.0)
+
+
+def test_cli_runs_a_config_and_prints_the_d50s(mill_kinematics, tmp_path, capsys):
+    kin_file = mill_kinematics.save(tmp_path / "kinematics.npz")
+    config = {"mill_solver": {"M": 8, "revolutions": 1.0, "output_revolutions": [0, 0.5, 1], "n_tracers": 3},
+              "runs": {"quick": {"source": "test", "seed": 2}, "other": {"mixing": False}}}
+    (tmp_path / "config.yaml").write_text(yaml.safe_dump(config))
+    assert load_run_config(tmp_path / "config.yaml", "quick")[0].seed == 2
+    out = tmp_path / "out"
+    assert main(["mill", str(tmp_path / "config.yaml"), "--run", "quick", "--kinematics", str(kin_file),
+                 "--out", str(out), "--quiet"]) == 0
+    last = capsys.readouterr().out.strip().splitlines()[-1]
+    assert re.fullmatch(r"d50_mm=[0-9.]+ product_d50_mm=[0-9.]+", last)
+    for name in ("psd.csv", "psd_cdf.png", "d50_field.vtp", "d50_field.png", "tracers.csv", "d50.gif",
+                 "summary.json", "checkpoint.npz", "run.json", "segregation_map.png"):
+        assert (out / name).is_file(), name
+    assert main(["mill", str(tmp_path / "config.yaml"), "--kinematics", str(kin_file), "--out", str(out)]) == 2
+    (tmp_path / "bad.yaml").write_text(yaml.safe_dump({"M": 4, "speed": 3}))
+    assert main(["mill", str(tmp_path / "bad.yaml"), "--kinematics", str(kin_file), "--out", str(out)]) == 2
+    assert "unknown keys" in capsys.readouterr().err
