@@ -13,6 +13,7 @@ include: "workflow/rules/common.smk"
 include: "workflow/rules/validation.smk"
 include: "workflow/rules/dem.smk"
 include: "workflow/rules/kinematics.smk"
+include: "workflow/rules/mill.smk"
 
 
 rule all:

@@ -97,3 +97,47 @@ lab_drums:
     grid_cells: 200
     n_streamlines: 15
     steps_per_revolution: 800
+
+# Mill stage (hetmill.solver, docs/mill.md): defaults of every run; Table 3 of the paper.
+mill_solver:
+  M: 100                      # heterarchical cells per material point
+  seed: 1
+  crushing: true
+  segregation: true
+  mixing: true
+  scheme: pair                # swap scheme of SPEC section 3 (pair | paper)
+  exact_substeps: true        # pair: closed-form limit of the segregation/mixing sub-steps
+  p_max: 0.5
+  revolutions: 13             # used unless the operating point below is given
+  # throughput_t_per_h: 600   # operating point (all three): 10.5 t / (600 t/h / 13.5 rpm) = 14.2 rev
+  # speed_rpm: 13.5
+  # charge_mass_t: 10.5
+  output_revolutions: [0, 0.25, 1, 4, 13]
+  frames_per_revolution: 4
+  feed_size_min_mm: 10
+  feed_size_max_mm: 250
+  c0_per_s: 0.05
+  mixing_l: 10
+  grate_size_mm: 50
+  n_tracers: 12
+  crushing_law:               # SI; rho_m defaults to the kinematics' rock density
+    free_path_ratio: 0.05
+    fragment_shape: 4
+    fragment_scale: 1
+    strength_reference: 50.0e+3
+    reference_size: 0.010
+    strength_modulus: 2
+    velocity_modulus: 6
+    impact_speed_coefficient: 1.5
+    impact_speed_exponent: 0.4
+    min_breakable_size: 0.001
+    redraw_impact_factor: false
+# Mill runs: `source` is a mill under `mills:` (its DEM -> fields -> kinematics); any
+# mill_solver key overrides the default. target: final (rule all) or paper (`snakemake paper`).
+runs:
+  ag_all_three: {source: ag_mill, target: final}
+  ag_crush: {source: ag_mill, target: final, segregation: false, mixing: false}
+  ag_crush_mix: {source: ag_mill, target: final, segregation: false}
+  ag_crush_seg: {source: ag_mill, target: final, mixing: false}
+  ag_all_three_M10: {source: ag_mill, target: final, M: 10}
+  ag_all_three_M1000: {source: ag_mill, target: paper, M: 1000}

@@ -297,7 +297,8 @@ class _NoProgress:
 
 def resolve_run(config: dict, run: str | None) -> tuple[dict, str | None]:
     """MillConfig keys of one run: `mill_solver` defaults updated by runs[run]
-    (its `source` names the DEM mill; `kinematics` a file). A file without
+    (its `source` names the DEM mill, `target` the Snakemake target; `kinematics`
+    a file). A file without
     `runs:` is one flat run."""
     if "runs" not in config:
         values = dict(config)
@@ -310,7 +311,8 @@ def resolve_run(config: dict, run: str | None) -> tuple[dict, str | None]:
     if run not in runs:
         raise ValueError(f"no run {run!r} under runs: (have {sorted(runs)})")
     values = {**(config.get("mill_solver") or {}), **runs[run]}
-    values.pop("source", None)
+    for workflow_key in ("source", "target"):  # used by workflow/rules/mill.smk only
+        values.pop(workflow_key, None)
     return values, values.pop("kinematics", None)
 
 
