@@ -44,7 +44,8 @@ def one_run(kin, study, label, **options):
     row = {"study": study, "label": label, **{k: v for k, v in info.items() if not isinstance(v, (dict, list))},
            "crushing": config.crushing, "segregation": config.segregation, "mixing": config.mixing,
            "p_max": config.p_max, "d50_mm_every_revolution": json.dumps([round(v, 3) for v in info["d50_mm_every_revolution"]]),
-           "ring_lengths": json.dumps(np.asarray(kin.streamline_n_points).tolist())}
+           "ring_lengths": json.dumps(np.asarray(kin.streamline_n_points).tolist()),
+           "final_cdf": json.dumps(np.round(cdf(result.history.output_sizes[-1], SIZE_GRID_M), 6).tolist())}
     print(f"{study:10s} {label:22s} M={config.M:5d} seed={config.seed} d50={info['d50_mm']:.2f} mm "
           f"rev1={info['d50_mm_every_revolution'][1]:.2f} outer={info['outer_quarter_d50_mm']:.2f} "
           f"inner={info['inner_quarter_d50_mm']:.2f} wall={wall:.1f}s", flush=True)
@@ -52,10 +53,12 @@ def one_run(kin, study, label, **options):
     return result
 
 
-def cdf_plot(results: dict, path: Path, title: str):
+def cdf_plot(results: dict, path: Path, title: str, extra: dict | None = None):
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
     for label, result in results.items():
         ax.semilogx(SIZE_GRID_M * 1e3, cdf(result.history.output_sizes[-1], SIZE_GRID_M), label=label)
+    for label, finer in (extra or {}).items():
+        ax.semilogx(SIZE_GRID_M * 1e3, finer, "--", label=label)
     first = next(iter(results.values()))
     ax.semilogx(SIZE_GRID_M * 1e3, cdf(first.history.output_sizes[0], SIZE_GRID_M), "k:", label="feed")
     ax.set_xlim(0.5, 300)
@@ -79,9 +82,15 @@ def study_mechanisms(kin, seeds=(1, 2, 3)):
     cdf_plot(results, HERE / "mill_mechanisms.png", "AG mill after 13 rev, M = 100 (Fig. 15)")
 
 
-def study_M(kin):
-    results = {f"M = {M}": one_run(kin, "M", f"M={M}", M=M) for M in (10, 100, 1000)}
-    cdf_plot(results, HERE / "mill_M.png", "AG mill, all three mechanisms, 13 rev (Fig. 16)")
+def study_M(kin, Ms=(10, 100, 1000), reference_psd=None):
+    """reference_psd: psd.csv of an identical run made elsewhere (e.g. the CLI's
+    ag_all_three at M = 100), drawn as a further curve instead of running it again."""
+    results = {f"M = {M}": one_run(kin, "M", f"M={M}", M=M) for M in Ms}
+    extra = {}
+    if reference_psd:
+        table = pd.read_csv(reference_psd)
+        extra[f"{Path(reference_psd).parent.name} (psd.csv)"] = table[[c for c in table if c.startswith("finer_rev_")][-1]]
+    cdf_plot(results, HERE / "mill_M.png", "AG mill, all three mechanisms, 13 rev (Fig. 16)", extra)
 
 
 def study_timestep(kin):
@@ -91,24 +100,29 @@ def study_timestep(kin):
         one_run(kin, "timestep", f"bounded p_max={p_max}", M=10, exact_substeps=False, p_max=p_max)
 
 
-def study_rounding(fields_npz, n_streamlines=20):
+def study_rounding(fields_npz, n_streamlines=20, M=100):
     fields = GridFields.from_npz(fields_npz)
     for steps in (180, 200, 220):
         kin = run_kinematics(fields, n_streamlines, steps)
         for label, (c, s, m) in (("crush", MECHANISMS["crush"]), ("crush+seg", MECHANISMS["crush+seg"])):
-            one_run(kin, "rounding", f"{label} {steps}/rev", M=100, crushing=c, segregation=s, mixing=m)
+            one_run(kin, "rounding", f"{label} {steps}/rev", M=M, crushing=c, segregation=s, mixing=m)
 
 
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("kinematics")
     parser.add_argument("studies", nargs="+", choices=["mechanisms", "M", "timestep", "rounding"])
-    parser.add_argument("--fields")
+    parser.add_argument("--fields", help="rounding: the fields.npz the kinematics came from")
+    parser.add_argument("--M", type=int, nargs="+", default=[10, 100, 1000], help="M study: the M values")
+    parser.add_argument("--reference-psd", help="M study: psd.csv of an identical run to draw as well")
+    parser.add_argument("--rounding-M", type=int, default=100)
     args = parser.parse_args()
     kin = KinematicsResult.load(args.kinematics)
     for study in args.studies:
         if study == "rounding":
-            study_rounding(args.fields)
+            study_rounding(args.fields, M=args.rounding_M)
+        elif study == "M":
+            study_M(kin, args.M, args.reference_psd)
         else:
             globals()[f"study_{study}"](kin)
 
