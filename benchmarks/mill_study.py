@@ -37,19 +37,22 @@ MECHANISMS = {"crush": (True, False, False), "crush+mix": (True, False, True),
 
 def one_run(kin, study, label, **options):
     config = MillConfig(output_revolutions=(0, 1, 13), n_tracers=24, **options)
-    began = time.perf_counter()
+    began, cpu = time.perf_counter(), time.process_time()
     result = run_mill(kin, config, progress=False)
-    wall = time.perf_counter() - began
+    wall, cpu = time.perf_counter() - began, time.process_time() - cpu
     info = summary(result, wall)
     row = {"study": study, "label": label, **{k: v for k, v in info.items() if not isinstance(v, (dict, list))},
-           "crushing": config.crushing, "segregation": config.segregation, "mixing": config.mixing,
+           "cpu_s": cpu, "crushing": config.crushing, "segregation": config.segregation, "mixing": config.mixing,
            "p_max": config.p_max, "d50_mm_every_revolution": json.dumps([round(v, 3) for v in info["d50_mm_every_revolution"]]),
            "ring_lengths": json.dumps(np.asarray(kin.streamline_n_points).tolist()),
            "final_cdf": json.dumps(np.round(cdf(result.history.output_sizes[-1], SIZE_GRID_M), 6).tolist())}
     print(f"{study:10s} {label:22s} M={config.M:5d} seed={config.seed} d50={info['d50_mm']:.2f} mm "
           f"rev1={info['d50_mm_every_revolution'][1]:.2f} outer={info['outer_quarter_d50_mm']:.2f} "
           f"inner={info['inner_quarter_d50_mm']:.2f} wall={wall:.1f}s", flush=True)
-    pd.DataFrame([row]).to_csv(TABLE, mode="a", header=not TABLE.exists(), index=False)
+    table = pd.DataFrame([row])
+    if TABLE.exists():  # rewrite: rows of older versions may lack a column
+        table = pd.concat([pd.read_csv(TABLE), table], ignore_index=True)
+    table.to_csv(TABLE, index=False)
     return result
 
 

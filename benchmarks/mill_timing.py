@@ -3,7 +3,7 @@ segregation/mixing sub-steps.
 
     /work/main/.venv/bin/python benchmarks/mill_timing.py KINEMATICS_NPZ [repeats]
 
-Rows: exact sub-steps (the default) at M = 100 and 1000 over 13 revolutions, and the
+Rows: exact sub-steps (the default) at M = 100 over 13 revolutions, and the
 bounded sub-steps (every sub-step taken, p_max = 1/2) at M = 100 over a quarter
 revolution, extrapolated per revolution. wall_s and cpu_s (all threads) of the loop;
 the machine is shared, so cpu_s is the steadier number. Writes benchmarks/mill_timing.csv
@@ -28,7 +28,8 @@ sys.path.insert(0, str(HERE.parent))
 from hetmill.kinematics import KinematicsResult  # noqa: E402
 from hetmill.solver import MillConfig, run_mill  # noqa: E402
 
-CASES = [("exact", 100, 13.0), ("exact", 1000, 13.0), ("bounded", 100, 0.25)]
+# M = 1000 over 13 revolutions is the "M" row of benchmarks/mill_study.py (one run each).
+CASES = [("exact", 100, 13.0), ("bounded", 100, 0.25)]
 
 
 def main(kinematics: str, repeats: int = 1):

@@ -270,7 +270,10 @@ def run_mill(kin: KinematicsResult, config: MillConfig, checkpoint: Path | None 
         state, extra = MillState.load(checkpoint)
         if str(extra["config_hash"]) != config.hash() or state.sizes.shape != (kin.point_xy.shape[0], config.M):
             raise ValueError(f"checkpoint {checkpoint} belongs to another run; delete it or change --out")
-        history = MillHistory.from_arrays(extra)
+        try:
+            history = MillHistory.from_arrays(extra)
+        except TypeError:
+            raise ValueError(f"checkpoint {checkpoint} was written by another version of the solver; delete it") from None
     if state is None:
         state = solver.initial_state()
         history = solver.new_history(state)

@@ -38,10 +38,11 @@ def test_revolutions_from_the_operating_point():
         MillConfig(throughput_t_per_h=600, speed_rpm=13.5)
 
 
-def test_every_step_moves_whole_cells_and_conserves_every_size(mill_kinematics):
-    """Without crushing, the multiset of (size, σ_c, ξ) triples is the same after
-    every step: swaps move the whole cell, no cell is made or lost."""
-    config = MillConfig(crushing=False, **FAST)
+@pytest.mark.parametrize("scheme", ["pair", "paper"])
+def test_every_step_moves_whole_cells_and_conserves_every_size(mill_kinematics, scheme):
+    """Without crushing, the multiset of sizes is the same after every step and a
+    property tied to each cell stays with it: swaps move the whole cell."""
+    config = MillConfig(crushing=False, scheme=scheme, **FAST)
     solver = MillSolver(mill_kinematics, config)
     state = solver.initial_state()
     state.carried[0] = state.sizes * 7.0  # a property tied to each cell
