@@ -111,6 +111,7 @@ def _crush(sizes, carried, speed_scale, strike_rate, dt, key, rho_m, s_min, k, l
                 continue
             if redraw:
                 carried[IMPACT_FACTOR, i, z] = _weibull(uniform(key, c + 3), w_v, 1.0)
+            # z − 1 may already have broken in this step (z runs in order: deterministic)
             left = sizes[i, z - 1] if z > 0 else sizes[i, n_cells - 1]
             right = sizes[i, z + 1] if z < n_cells - 1 else sizes[i, 0]
             s_n = 2.0 / (1.0 / left + 1.0 / right)
