@@ -133,10 +133,6 @@ class MillResult:
     n_steps: int
     steps_per_revolution: float
 
-    @property
-    def final_sizes_by_point(self) -> np.ndarray:
-        return self.state.at_points(self.state.sizes)
-
 
 def _check_fields(kin: KinematicsResult, config: MillConfig):
     needed = ["rho_b"]
@@ -169,6 +165,7 @@ class MillSolver:
                                    config.seed) if config.crushing else None
         self.fluctuating_velocity = f["fluctuating_velocity"] if config.crushing else None
         self.grad_pk = np.column_stack([f["grad_pk_x"], f["grad_pk_y"]]) if config.segregation else None
+        # the paper scheme's log bins must hold fragments far below the feed's smallest size
         size_range = (1e-5, config.feed_size_max_mm * 1e-3)
         options = {"exact_substeps": config.exact_substeps} if config.scheme == "pair" else {}
         self.swaps = (make_scheme(config.scheme, self.graph, config.seed, config.M, size_range,
