@@ -161,3 +161,27 @@ def test_cli_runs_a_config_and_prints_the_d50s(mill_kinematics, tmp_path, capsys
     (tmp_path / "bad.yaml").write_text(yaml.safe_dump({"M": 4, "speed": 3}))
     assert main(["mill", str(tmp_path / "bad.yaml"), "--kinematics", str(kin_file), "--out", str(out)]) == 2
     assert "unknown keys" in capsys.readouterr().err
+
+
+def test_snakemake_checks_the_runs_when_the_dag_is_built(tmp_path):
+    """A bad key in a run fails the DAG build naming the run; good runs plan no
+    mill job while the DEM fields rule (fields.smk) is not part of the DAG."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[1]
+    snakemake = Path(sys.executable).with_name("snakemake")
+    config = yaml.safe_load((repo / "config" / "config.yaml").read_text())
+    config["results_dir"] = str(tmp_path / "results")
+    config["runs"] = {"bad_run": {"source": "ag_mill", "speed": 3}}
+    (tmp_path / "bad.yaml").write_text(yaml.safe_dump(config))
+    bad = subprocess.run([str(snakemake), "-n", "--configfile", str(tmp_path / "bad.yaml")], cwd=repo,
+                         capture_output=True, text=True)
+    assert bad.returncode != 0 and "runs.bad_run" in bad.stdout + bad.stderr
+    config["runs"] = {"good_run": {"source": "ag_mill", "M": 10}}
+    (tmp_path / "good.yaml").write_text(yaml.safe_dump(config))
+    good = subprocess.run([str(snakemake), "-n", "--configfile", str(tmp_path / "good.yaml")], cwd=repo,
+                          capture_output=True, text=True)
+    assert good.returncode == 0, good.stderr
+    assert "mill_run" not in good.stdout
