@@ -14,6 +14,7 @@ include: "workflow/rules/validation.smk"
 include: "workflow/rules/dem.smk"
 include: "workflow/rules/fields.smk"
 include: "workflow/rules/kinematics.smk"
+include: "workflow/rules/mill.smk"
 
 
 rule all:
