@@ -2,6 +2,8 @@
 # machine: LIGGGHTS from Debian (apt-get) and the pinned Python packages in .venv.
 VENV   := .venv
 PY     := $(VENV)/bin/python
+# Numba's TBB layer left finished processes spinning at exit here; workqueue does not.
+export NUMBA_THREADING_LAYER ?= workqueue
 STAMP  := $(VENV)/.requirements-installed
 
 .PHONY: run test deps liggghts clean

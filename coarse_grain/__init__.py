@@ -6,6 +6,13 @@
 
 The file contract is in docs/coarse_grain.md; definitions in fields.py.
 """
+import os
+
+# Numba's TBB threading layer (picked when Debian's libtbb is present) left
+# finished processes spinning at exit on this machine; the workqueue layer was
+# also the fastest measured (docs/mill.md). An explicit user setting wins.
+os.environ.setdefault("NUMBA_THREADING_LAYER", "workqueue")
+
 from .dump import Frame, iter_frames, write_dump
 from .fields import (CONTRACT_KEYS, REQUIRED_COLUMNS, UNITS, CoarseGrainParams, Fields, MillSlab,
                      coarse_grain, load_fields, save_fields)

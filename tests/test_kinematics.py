@@ -231,9 +231,16 @@ def test_snakemake_plans_both_lab_drums_without_dem(tmp_path):
 
     repo = Path(__file__).resolve().parents[1]
     snakemake = Path(sys.executable).with_name("snakemake")
+    import yaml
+
+    config = yaml.safe_load((repo / "config" / "config.yaml").read_text())
+    config["results_dir"] = str(tmp_path)
+    config["dem"]["targets"] = []
+    for run in config.get("runs", {}).values():  # mill runs need the DEM: leave them to `paper`
+        run["target"] = "paper"
     override = tmp_path / "no_dem.yaml"
-    override.write_text(f"results_dir: {tmp_path}\ndem:\n  threads: 1\n  targets: []\n")
-    run = subprocess.run([str(snakemake), "-n", "--cores", "1", "--configfile", "config/config.yaml", str(override)],
+    override.write_text(yaml.safe_dump(config))
+    run = subprocess.run([str(snakemake), "-n", "--cores", "1", "--configfile", str(override)],
                          cwd=repo, capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr[-2000:]
     plan = run.stdout + run.stderr

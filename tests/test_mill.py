@@ -164,8 +164,8 @@ def test_cli_runs_a_config_and_prints_the_d50s(mill_kinematics, tmp_path, capsys
 
 
 def test_snakemake_checks_the_runs_when_the_dag_is_built(tmp_path):
-    """A bad key in a run fails the DAG build naming the run; good runs plan no
-    mill job while the DEM fields rule (fields.smk) is not part of the DAG."""
+    """A bad key in a run fails the DAG build naming the run; a good run is
+    planned after the DEM, fields and kinematics of its mill."""
     import subprocess
     import sys
     from pathlib import Path
@@ -184,4 +184,6 @@ def test_snakemake_checks_the_runs_when_the_dag_is_built(tmp_path):
     good = subprocess.run([str(snakemake), "-n", "--configfile", str(tmp_path / "good.yaml")], cwd=repo,
                           capture_output=True, text=True)
     assert good.returncode == 0, good.stderr
-    assert "mill_run" not in good.stdout
+    plan = good.stdout
+    assert "rule mill_run:" in plan and "good_run-" in plan
+    assert "rule kinematics_fields:" in plan
