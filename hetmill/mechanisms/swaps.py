@@ -323,48 +323,43 @@ def _cell_face_rates(s, bin_position, n_bins, i, harmonic, drift, diffusivity, p
 
 
 def _paper_choose_impl(sizes, bin_position, n_bins, harmonic, drift, diffusivity, phi, grad,
-                  neighbour_start, neighbour_normal, neighbour_l_over_v, dt, p_max, clip,
-                  points, point_substeps, choice, key):
-    """Each cell of the listed points picks at most one face with one uniform
-    draw (P_k = ⟨f_k⟩Δt/n_i); choice is -1 where it picks none.
-
-    point_substeps[i] < 0 asks for n_i to be computed from the cells' largest
-    Σ_k P_k (the first sub-step). Returns the number of clipped cells."""
+                       neighbour_start, neighbour_normal, neighbour_l_over_v, dt, p_max, clip,
+                       point_substeps, choice, key):
+    """Each cell picks at most one face with one uniform draw (P_k = ⟨f_k⟩Δt/n_i);
+    choice is -1 where it picks none. Sets point_substeps[i] = n_i from the
+    cells' largest Σ_k P_k (1 when clipping). Returns the number of clipped cells."""
     n_points, n_cells = sizes.shape
     max_degree = _max_degree(neighbour_start)
-    clipped = np.zeros(points.shape[0], dtype=np.int64)
-    for p in prange(points.shape[0]):  # prange is a plain range in the serial build
-        i = points[p]
-        rates = np.empty(max_degree)
-        if point_substeps[i] < 0:
-            worst = 0.0
-            for z in range(n_cells):
-                total = _cell_face_rates(sizes[i, z], bin_position[i, z], n_bins, i, harmonic, drift, diffusivity,
-                                         phi, grad, neighbour_start, neighbour_normal, neighbour_l_over_v, rates)
-                worst = max(worst, total * dt)
-            point_substeps[i] = 1 if clip else max(1, int(np.ceil(worst / p_max)))
+    clipped = np.zeros(n_points, dtype=np.int64)
+    for i in prange(n_points):  # prange is a plain range in the serial build
+        rates = np.empty((n_cells, max_degree))  # each cell's face rates, computed once
+        totals = np.empty(n_cells)
+        worst = 0.0
         for z in range(n_cells):
-            choice[i, z] = -1
+            totals[z] = _cell_face_rates(sizes[i, z], bin_position[i, z], n_bins, i, harmonic, drift,
+                                         diffusivity, phi, grad, neighbour_start, neighbour_normal,
+                                         neighbour_l_over_v, rates[z])
+            worst = max(worst, totals[z] * dt)
+        point_substeps[i] = 1 if clip else max(1, int(np.ceil(worst / p_max)))
         sub_dt = dt / point_substeps[i]
         for z in range(n_cells):
-            total = _cell_face_rates(sizes[i, z], bin_position[i, z], n_bins, i, harmonic, drift, diffusivity,
-                                     phi, grad, neighbour_start, neighbour_normal, neighbour_l_over_v, rates)
+            choice[i, z] = -1
             scale = sub_dt
-            if total * sub_dt > 1.0:  # only reachable with the volume-averaged Δt_m
-                scale = 1.0 / total
-                clipped[p] += 1
+            if totals[z] * sub_dt > 1.0:  # only reachable with the volume-averaged Δt_m
+                scale = 1.0 / totals[z]
+                clipped[i] += 1
             u = uniform(key, i * n_cells + z)
             cumulative = 0.0
             for k in range(neighbour_start[i + 1] - neighbour_start[i]):
-                cumulative += rates[k] * scale
+                cumulative += rates[z, k] * scale
                 if u < cumulative:
                     choice[i, z] = k
                     break
     return clipped.sum()
 
 
-# Late local sub-steps touch a few points each: there the barrier of a parallel
-# region costs more than the work (it dominated on a loaded 2-core machine).
+# On small graphs the barrier of a parallel region costs more than the work
+# (it dominated on a loaded 2-core machine): use the serial build there.
 _paper_choose_parallel = njit(parallel=True, cache=True)(_paper_choose_impl)
 _paper_choose_serial = njit(cache=True)(_paper_choose_impl)
 PARALLEL_MIN_CELLS = 50_000
@@ -420,7 +415,6 @@ class PaperScheme:
         if not (0 < lo <= hi):
             raise ValueError(f"size_range must satisfy 0 < s_lo <= s_hi (got {self.size_range})")
         g = self.graph
-        self._all_points = np.arange(g.n_cells, dtype=np.int64)
         self._all_edges = np.arange(g.n_edges, dtype=np.int64)
         # Neighbour lists in CSR order: the other cell, the offset to it, the
         # outward normal and l/V_i of each face of point i.
@@ -479,13 +473,10 @@ class PaperScheme:
     def critical_dt(self, sizes, inputs: SwapInputs, labels=None) -> np.ndarray:
         """Δt_c of every point: the Δt at which its largest Σ_k P_k is p_max."""
         harmonic, drift, diffusivity, phi, grad, position = self.point_fields(sizes, inputs, labels)
-        rate = self._max_rates(sizes, harmonic, drift, diffusivity, phi, grad, position)
+        rate = _max_total_rates(sizes, position, phi.shape[1], harmonic, drift, diffusivity, phi, grad,
+                                self.graph.neighbour_start, self._neighbour_normal, self._neighbour_l_over_v)
         with np.errstate(divide="ignore"):
             return np.where(rate > 0, self.p_max / rate, np.inf)
-
-    def _max_rates(self, sizes, harmonic, drift, diffusivity, phi, grad, position):
-        return _max_total_rates(sizes, position, phi.shape[1], harmonic, drift, diffusivity, phi, grad,
-                                self.graph.neighbour_start, self._neighbour_normal, self._neighbour_l_over_v)
 
     def stable_dt(self, sizes, inputs: SwapInputs, labels=None, quantile: float = 1.0) -> float:
         """Δt for the whole graph. "local": p_max over the `quantile` of the points'
@@ -508,18 +499,17 @@ class PaperScheme:
             return StepReport()
         harmonic, drift, diffusivity, phi, grad, position = self.point_fields(sizes, inputs, labels)
         n_points, n_cells = sizes.shape
-        substeps = np.full(n_points, -1, dtype=np.int64)
+        substeps = np.empty(n_points, dtype=np.int64)
         choice = np.empty((n_points, n_cells), dtype=np.int64)
         clip = self.timestep == "volume_average"
         swaps = 0
         clipped = 0
         # First sub-step: every point decides from the state at the start of the
         # step (parallel), then the swaps are applied.
-        points = self._all_points
-        choose = _paper_choose_parallel if points.shape[0] * n_cells >= PARALLEL_MIN_CELLS else _paper_choose_serial
+        choose = _paper_choose_parallel if sizes.size >= PARALLEL_MIN_CELLS else _paper_choose_serial
         clipped += choose(sizes, position, phi.shape[1], harmonic, drift, diffusivity, phi, grad,
                           self.graph.neighbour_start, self._neighbour_normal, self._neighbour_l_over_v,
-                          dt, self.p_max, clip, points, substeps, choice, step_key(self.seed, step, STREAM_SWAP))
+                          dt, self.p_max, clip, substeps, choice, step_key(self.seed, step, STREAM_SWAP))
         swaps += _paper_apply(sizes, carried, self.graph.edges, self._all_edges, self._local_index, choice,
                               step_key(self.seed, step, STREAM_PARTNER))
         # Local sub-stepping: the few points whose rates need n_i > 1 take their
