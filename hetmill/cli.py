@@ -11,7 +11,7 @@ def _validate(args) -> int:
     config = ValidationConfig(mechanism=args.mechanism, lattice=args.lattice, scheme=args.scheme, M=args.M,
                               seed=args.seed, grad_pk=args.grad_pk, c0=args.c0, D=args.D,
                               cells_per_side=args.cells_per_side, permute_partners=args.permute_partners,
-                              p_max=args.p_max)
+                              p_max=args.p_max, lloyd_iterations=args.lloyd_iterations)
     result = run_validation(config, progress=not args.quiet)
     write_outputs(config, result, args.out)
     print(f"dt_s={result.dt_s:.4g} steps={result.n_steps} max_substeps={result.max_substeps} "
@@ -80,6 +80,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="pair scheme: pair cells across an edge by a random permutation, not the same z")
     v.add_argument("--p-max", type=float, default=0.25,
                    help="largest swap probability per step: sets Δt (smaller is more accurate and slower)")
+    v.add_argument("--lloyd-iterations", type=int, default=50,
+                   help="unstructured: Lloyd relaxations of the random points (0: raw random Voronoi cells)")
     v.add_argument("--out", required=True, help="output folder")
     v.add_argument("--quiet", action="store_true", help="no progress line")
     v.set_defaults(run=_validate)

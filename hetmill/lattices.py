@@ -25,28 +25,61 @@ def structured_lattice(nx: int, ny: int, width: float, height: float) -> CellGra
     return CellGraph(np.full(nx * ny, hx * hy), centres, edges, lengths, normals)
 
 
-def voronoi_lattice(n_points: int, width: float, height: float, seed: int) -> CellGraph:
-    """Voronoi cells of uniformly random points, clipped exactly to the rectangle.
+def _clipped_voronoi(points, width, height):
+    """Voronoi diagram whose first len(points) cells are clipped exactly to the
+    rectangle, with their areas and centroids.
 
     Clipping uses the mirror trick: reflecting the points across the four
     sides makes the sides Voronoi faces, so the cells of the original points
-    are the clipped cells and no polygon clipping is needed.
+    are the clipped cells and no polygon clipping is needed. Only points in a
+    band along each side (ten mean spacings) are mirrored: farther ones cannot
+    touch a cell's faces, and the areas summing to W × H checks that."""
+    band = 10.0 * np.sqrt(width * height / len(points))
+    x, y = points[:, 0], points[:, 1]
+    mirrored = [points,
+                np.column_stack([-x, y])[x < band],
+                np.column_stack([2 * width - x, y])[x > width - band],
+                np.column_stack([x, -y])[y < band],
+                np.column_stack([x, 2 * height - y])[y > height - band]]
+    vor = Voronoi(np.vstack(mirrored))
+    # Every cell's polygon as one flat vertex list: areas and centroids by the shoelace formula, vectorised.
+    regions = [vor.regions[r] for r in vor.point_region[:len(points)]]
+    counts = np.array([len(r) for r in regions])
+    start = np.repeat(np.cumsum(counts) - counts, counts)
+    flat = np.concatenate(regions)
+    position = np.arange(flat.size) - start
+    following = flat[start + (position + 1) % np.repeat(counts, counts)]
+    x, y = vor.vertices[flat, 0], vor.vertices[flat, 1]
+    xn, yn = vor.vertices[following, 0], vor.vertices[following, 1]
+    cross = x * yn - xn * y
+    owner = np.repeat(np.arange(len(points)), counts)
+    signed = 0.5 * np.bincount(owner, cross, minlength=len(points))
+    volumes = np.abs(signed)
+    centroids = np.column_stack([np.bincount(owner, (x + xn) * cross, minlength=len(points)),
+                                 np.bincount(owner, (y + yn) * cross, minlength=len(points))]) / (6.0 * signed[:, None])
+    return vor, volumes, centroids
+
+
+def voronoi_lattice(n_points: int, width: float, height: float, seed: int, lloyd_iterations: int = 0) -> CellGraph:
+    """Voronoi cells of uniformly random points, clipped exactly to the rectangle.
+
+    lloyd_iterations > 0 moves every point to its cell's centroid that many
+    times (Lloyd's algorithm): the cells stay unstructured polygons, but
+    their areas even out, like the equal-mass points of the mill (a swap
+    moves V_i/M and returns V_j/M, so unequal volumes bias the fluxes).
     """
     if n_points < 2:
         raise ValueError(f"a Voronoi lattice needs at least 2 points (got {n_points})")
+    if lloyd_iterations < 0:
+        raise ValueError(f"lloyd_iterations must be >= 0 (got {lloyd_iterations})")
     rng = np.random.default_rng(seed)
     points = rng.random((n_points, 2)) * [width, height]
-    mirrored = [points,
-                np.column_stack([-points[:, 0], points[:, 1]]),
-                np.column_stack([2 * width - points[:, 0], points[:, 1]]),
-                np.column_stack([points[:, 0], -points[:, 1]]),
-                np.column_stack([points[:, 0], 2 * height - points[:, 1]])]
-    vor = Voronoi(np.vstack(mirrored))
-    volumes = np.empty(n_points)
-    for i in range(n_points):
-        polygon = vor.vertices[vor.regions[vor.point_region[i]]]
-        x, y = polygon[:, 0], polygon[:, 1]
-        volumes[i] = 0.5 * abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+    vor, volumes, centroids = _clipped_voronoi(points, width, height)
+    for _ in range(lloyd_iterations):
+        points = centroids
+        vor, volumes, centroids = _clipped_voronoi(points, width, height)
+    if not np.isclose(volumes.sum(), width * height, rtol=1e-9):
+        raise RuntimeError(f"Voronoi cells cover {volumes.sum():.6g} m², not the {width * height:.6g} m² rectangle")
     ridge_points = np.asarray(vor.ridge_points)
     inside = (ridge_points[:, 0] < n_points) & (ridge_points[:, 1] < n_points)
     pairs = np.sort(ridge_points[inside], axis=1)

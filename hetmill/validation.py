@@ -41,6 +41,7 @@ class ValidationConfig:
     permute_partners: bool = False
     p_max: float = 0.25           # largest swap probability of one step (sub-steps above it); 0.5 doubles the L1 error (README)
     dt_quantile: float = 0.5      # unstructured: Δt from this quantile of the edge/point rate bounds; local sub-steps above it
+    lloyd_iterations: int = 50    # unstructured: Lloyd relaxation of the random points; 0 = raw (volumes 1:100, README)
 
     def __post_init__(self):
         if self.mechanism not in MECHANISMS:
@@ -63,6 +64,8 @@ class ValidationConfig:
             raise ValueError("height_m and rho_b must be positive")
         if not 0 < self.p_max <= 1:
             raise ValueError(f"p_max must lie in (0, 1] (got {self.p_max})")
+        if int(self.lloyd_iterations) != self.lloyd_iterations or self.lloyd_iterations < 0:
+            raise ValueError(f"lloyd_iterations must be an integer >= 0 (got {self.lloyd_iterations})")
         if self.cells_per_side < 2:
             raise ValueError(f"the lattice is empty or degenerate (cells_per_side = {self.cells_per_side})")
         small, large = self.sizes_mm
@@ -140,7 +143,7 @@ def build_lattice(config: ValidationConfig) -> CellGraph:
     n, h = config.cells_per_side, config.height_m
     if config.lattice == "structured":
         return structured_lattice(n, n, h, h)
-    return voronoi_lattice(n * n, h, h, seed=config.seed)
+    return voronoi_lattice(n * n, h, h, seed=config.seed, lloyd_iterations=config.lloyd_iterations)
 
 
 def initial_sizes(config: ValidationConfig, graph: CellGraph) -> np.ndarray:

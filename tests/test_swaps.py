@@ -251,7 +251,8 @@ def _paper_rates(scheme, sizes, fields):
     """⟨f⟩ of every cell of the first two points toward their only face."""
     from hetmill.mechanisms.swaps import _cell_face_rates
 
-    harmonic, drift, diffusivity, phi, grad, position = fields
+    harmonic, _, _, drift, diffusivity, phi, grad = fields
+    position = scheme.bin_positions(sizes)
     rates = np.zeros((2, sizes.shape[1]))
     buffer = np.empty(1)
     for i in range(2):

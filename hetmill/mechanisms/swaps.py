@@ -111,14 +111,25 @@ def _swap_cells(sizes, carried, i, z, j, zp):
 # --------------------------------------------------------------------------- pair
 
 
+# Below this per-pair bound the kernel jumps between candidate pairs with
+# geometric gaps (one log per candidate) instead of drawing for every pair.
+SKIP_BELOW = 0.3
+
+
 @njit(parallel=True, cache=True)
-def _pair_swap_class(sizes, carried, edges, class_edges, seg_coeff, mix_prob, substeps,
+def _pair_swap_class(sizes, carried, edges, class_edges, seg_coeff, mix_prob, pair_bound, substeps,
                      swap_key, permutation_key, permute, exact):
     """Swap decisions on the edges of one matching; returns the number of swaps.
 
+    Every pair's swap probability is at most pair_bound[e], so the pairs are
+    thinned: candidates come at geometric gaps of parameter pair_bound[e] (all
+    pairs when it is large) and a candidate swaps with probability p/bound,
+    which gives each pair exactly p at a cost that scales with the swaps
+    rather than with M (pure mixing: p = bound, every candidate swaps).
+
     exact: one draw per pair from the two-state chain the sub-steps of a fixed
     pairing integrate (rates r_A forward, r_B back, over the whole Δt):
-    P(swapped) = r_A/(r_A + r_B) (1 − exp(−(r_A + r_B))), the limit of
+    P(swapped) = r_A/(r_A + r_B) (1 − exp(−(r_A + r_B))) ≤ r_A, the limit of
     infinitely many sub-steps; substeps must then be 1."""
     n_cells = sizes.shape[1]
     swaps = np.zeros(class_edges.shape[0], dtype=np.int64)
@@ -130,6 +141,12 @@ def _pair_swap_class(sizes, carried, edges, class_edges, seg_coeff, mix_prob, su
             continue
         i = edges[e, 0]
         j = edges[e, 1]
+        bound = pair_bound[e]
+        if bound <= 0.0:  # equal sizes on both sides and no mixing: no pair can swap
+            continue
+        skip = bound < SKIP_BELOW
+        log_miss = np.log1p(-bound) if skip else 0.0
+        acceptance_scale = 1.0 / bound if skip else 1.0
         partner = np.arange(n_cells)
         for r in range(substeps[e]):
             sub_key = mix64(swap_key + np.uint64(r))
@@ -138,7 +155,17 @@ def _pair_swap_class(sizes, carried, edges, class_edges, seg_coeff, mix_prob, su
                 for z in range(n_cells - 1, 0, -1):
                     k = int(uniform(perm_key, e * n_cells + z) * (z + 1))
                     partner[z], partner[k] = partner[k], partner[z]
-            for z in range(n_cells):
+            z = -1
+            candidate = 0
+            while True:
+                draw = 2 * (e * n_cells + candidate)
+                if skip:  # failures before the next candidate ~ Geometric(bound)
+                    z += 1 + int(min(np.log(1.0 - uniform(sub_key, draw)) / log_miss, n_cells))
+                else:
+                    z += 1
+                if z >= n_cells:
+                    break
+                candidate += 1
                 zp = partner[z]
                 si = sizes[i, z]
                 sj = sizes[j, zp]
@@ -152,7 +179,7 @@ def _pair_swap_class(sizes, carried, edges, class_edges, seg_coeff, mix_prob, su
                         back -= drift
                 if exact and p > 0.0:
                     p = p / (p + back) * (1.0 - np.exp(-(p + back)))
-                if uniform(sub_key, e * n_cells + z) < p:
+                if uniform(sub_key, draw + 1) < p * acceptance_scale:
                     _swap_cells(sizes, carried, i, z, j, zp)
                     swaps[c] += 1
     return swaps.sum()
@@ -197,23 +224,25 @@ class PairScheme:
 
         slot_of_point (N,): the rows of `sizes` are ring-buffer slots (the
         mill), slot_of_point[i] the row sitting at point i."""
-        harmonic, _, smallest, largest = point_size_statistics(sizes)
-        if slot_of_point is not None:
-            harmonic, smallest, largest = harmonic[slot_of_point], smallest[slot_of_point], largest[slot_of_point]
         i, j = self._edge_i, self._edge_j
         seg = np.zeros(self.graph.n_edges)
         mix = np.zeros(self.graph.n_edges)
-        if inputs.grad_pk is not None:
+        bound = np.zeros(self.graph.n_edges)
+        if inputs.grad_pk is not None:  # the size statistics are segregation's alone
+            harmonic, _, smallest, largest = point_size_statistics(sizes)
+            if slot_of_point is not None:
+                harmonic, smallest, largest = harmonic[slot_of_point], smallest[slot_of_point], largest[slot_of_point]
             drift = segregation_drift(inputs.grad_pk, inputs.rho_b, inputs.c0)
             face_drift = 0.5 * (drift[i] + drift[j])
             face_harmonic = 2.0 / (1.0 / harmonic[i] + 1.0 / harmonic[j])  # s̃ of the union of both points
             normal_drift = np.einsum("ek,ek->e", face_drift, self.graph.edge_normals)
             seg = self._l_over_v * face_harmonic * normal_drift / self._activation
+            inverse_span = 1.0 / np.minimum(smallest[i], smallest[j]) - 1.0 / np.maximum(largest[i], largest[j])
+            bound = np.abs(seg) * inverse_span
         if inputs.diffusivity is not None:
             face_d = 0.5 * (inputs.diffusivity[i] + inputs.diffusivity[j])
             mix = face_d * self._l_over_dv / self._activation
-        inverse_span = 1.0 / np.minimum(smallest[i], smallest[j]) - 1.0 / np.maximum(largest[i], largest[j])
-        bound = np.abs(seg) * inverse_span + mix
+            bound = bound + mix
         return seg, mix, bound
 
     def stable_dt(self, sizes: np.ndarray, inputs: SwapInputs, quantile: float = 1.0) -> float:
@@ -236,9 +265,10 @@ class PairScheme:
         taken = np.ones_like(substeps) if self.exact_substeps else substeps
         seg_coeff = np.ascontiguousarray(seg * dt / taken)
         mix_prob = np.ascontiguousarray(mix * dt / taken)
+        pair_bound = np.ascontiguousarray(bound * dt / taken)
         active = self.classes[self.active_class(step)]
         edges = self.graph.edges if slot_of_point is None else np.ascontiguousarray(slot_of_point[self.graph.edges])
-        swaps = _pair_swap_class(sizes, carried, edges, active, seg_coeff, mix_prob, taken,
+        swaps = _pair_swap_class(sizes, carried, edges, active, seg_coeff, mix_prob, pair_bound, taken,
                                  step_key(self.seed, step, STREAM_SWAP),
                                  step_key(self.seed, step, STREAM_PERMUTATION), self.permute,
                                  self.exact_substeps)
@@ -249,16 +279,62 @@ class PairScheme:
 # -------------------------------------------------------------------------- paper
 
 
+@njit(inline="always", cache=True)
+def _bin_position(sizes, labels, use_labels, i, z, log_lo, log_width):
+    """A cell's continuous coordinate on the bin centres: its label, or its
+    log-size (bin b is centred at b; the nearest bin is round(position))."""
+    if use_labels:
+        return float(labels[i, z])
+    return (np.log(sizes[i, z]) - log_lo) / log_width - 0.5
+
+
+@njit(inline="always", cache=True)
+def _nearest_bin(position, n_bins):
+    return min(max(int(np.floor(position + 0.5)), 0), n_bins - 1)
+
+
 @njit(parallel=True, cache=True)
-def _histogram(bin_of_cell, n_bins):
-    n_points, n_cells = bin_of_cell.shape
-    phi = np.zeros((n_points, n_bins))
+def _point_statistics(sizes, labels, use_labels, log_lo, log_width, n_bins, with_histogram):
+    """One pass over every point's cells: s̃ (Eq. 8), the smallest and largest
+    size, and (mixing only) the bin fractions φ_b."""
+    n_points, n_cells = sizes.shape
+    harmonic = np.empty(n_points)
+    smallest = np.empty(n_points)
+    largest = np.empty(n_points)
+    phi = np.zeros((n_points, n_bins if with_histogram else 1))
     for i in prange(n_points):
-        for z in range(n_cells):
-            phi[i, bin_of_cell[i, z]] += 1.0
-        for b in range(n_bins):
-            phi[i, b] /= n_cells
-    return phi
+        inverse_sum = 0.0
+        lo = np.inf
+        hi = 0.0
+        for z in range(n_cells):  # no scatter in this loop: it vectorises
+            s = sizes[i, z]
+            inverse_sum += 1.0 / s
+            lo = min(lo, s)
+            hi = max(hi, s)
+        harmonic[i] = n_cells / inverse_sum
+        smallest[i] = lo
+        largest[i] = hi
+        if with_histogram:
+            # The last two distinct sizes seen keep their bins: a bidisperse
+            # state or labels then costs no log per cell.
+            key_a = -1.0
+            key_b = -1.0
+            bin_a = 0
+            bin_b = 0
+            for z in range(n_cells):
+                key = labels[i, z] if use_labels else sizes[i, z]
+                if key == key_a:
+                    b = bin_a
+                elif key == key_b:
+                    b = bin_b
+                else:
+                    b = _nearest_bin(_bin_position(sizes, labels, use_labels, i, z, log_lo, log_width), n_bins)
+                    key_b, bin_b = key_a, bin_a
+                    key_a, bin_a = key, b
+                phi[i, b] += 1.0
+            for b in range(n_bins):
+                phi[i, b] /= n_cells
+    return harmonic, smallest, largest, phi
 
 
 @njit(parallel=True, cache=True)
@@ -288,32 +364,40 @@ def _max_degree(neighbour_start):
     return np.max(np.diff(neighbour_start)) if neighbour_start.shape[0] > 1 else 0
 
 
-@njit(cache=True)
-def _cell_face_rates(s, bin_position, n_bins, i, harmonic, drift, diffusivity, phi, grad,
-                     neighbour_start, neighbour_normal, neighbour_l_over_v, rates):
-    """rates[k] = ⟨f_k⟩ for a cell of size s at point i (Eq. 15 without the 1/ρ*).
+@njit(inline="always", cache=True)
+def _mixing_velocity(position, n_bins, i, diffusivity, phi, grad):
+    """−D ∇φ_b/φ_b for a cell at `position`, φ_b and ∇φ_b interpolated linearly
+    between the two nearest bins (paper §2.4); zero where the fraction is."""
+    if diffusivity[i] == 0.0 or n_bins < 2:
+        return 0.0, 0.0
+    b0 = min(max(int(np.floor(position)), 0), n_bins - 2)
+    w = min(1.0, max(0.0, position - b0))
+    fraction = (1.0 - w) * phi[i, b0] + w * phi[i, b0 + 1]
+    if fraction <= 0.0:
+        return 0.0, 0.0
+    gx = -diffusivity[i] * ((1.0 - w) * grad[i, b0, 0] + w * grad[i, b0 + 1, 0]) / fraction
+    gy = -diffusivity[i] * ((1.0 - w) * grad[i, b0, 1] + w * grad[i, b0 + 1, 1]) / fraction
+    return gx, gy
 
-    bin_position is the cell's continuous coordinate on the bin centres
-    (integer for a labelled or exact-centre cell): gradients and fractions are
-    interpolated linearly between the two nearest bins (paper §2.4)."""
+
+@njit(inline="always", cache=True)
+def _total_face_rate(vx, vy, i, neighbour_start, neighbour_normal, neighbour_l_over_v):
     total = 0.0
-    gx = 0.0
-    gy = 0.0
-    if diffusivity[i] > 0.0 and n_bins > 1:
-        b0 = int(np.floor(bin_position))
-        if b0 < 0:
-            b0 = 0
-        if b0 > n_bins - 2:
-            b0 = n_bins - 2
-        w = bin_position - b0
-        w = min(1.0, max(0.0, w))
-        fraction = (1.0 - w) * phi[i, b0] + w * phi[i, b0 + 1]
-        if fraction > 0.0:
-            gx = -diffusivity[i] * ((1.0 - w) * grad[i, b0, 0] + w * grad[i, b0 + 1, 0]) / fraction
-            gy = -diffusivity[i] * ((1.0 - w) * grad[i, b0, 1] + w * grad[i, b0 + 1, 1]) / fraction
+    for k in range(neighbour_start[i], neighbour_start[i + 1]):
+        total += max((vx * neighbour_normal[k, 0] + vy * neighbour_normal[k, 1]) * neighbour_l_over_v[k], 0.0)
+    return total
+
+
+@njit(cache=True)
+def _cell_face_rates(s, position, n_bins, i, harmonic, drift, diffusivity, phi, grad,
+                     neighbour_start, neighbour_normal, neighbour_l_over_v, rates):
+    """rates[k] = ⟨f_k⟩ for a cell of size s at point i (Eq. 15 without the 1/ρ*);
+    returns Σ_k rates[k]."""
+    gx, gy = _mixing_velocity(position, n_bins, i, diffusivity, phi, grad)
     factor = 1.0 - harmonic[i] / s
     vx = factor * drift[i, 0] + gx
     vy = factor * drift[i, 1] + gy
+    total = 0.0
     for k in range(neighbour_start[i], neighbour_start[i + 1]):
         f = (vx * neighbour_normal[k, 0] + vy * neighbour_normal[k, 1]) * neighbour_l_over_v[k]
         f = max(f, 0.0)  # Macaulay bracket: the other side sends the opposite flux
@@ -322,39 +406,93 @@ def _cell_face_rates(s, bin_position, n_bins, i, harmonic, drift, diffusivity, p
     return total
 
 
-def _paper_choose_impl(sizes, bin_position, n_bins, harmonic, drift, diffusivity, phi, grad,
-                       neighbour_start, neighbour_normal, neighbour_l_over_v, dt, p_max, clip,
-                       point_substeps, choice, key):
-    """Each cell picks at most one face with one uniform draw (P_k = ⟨f_k⟩Δt/n_i);
-    choice is -1 where it picks none. Sets point_substeps[i] = n_i from the
-    cells' largest Σ_k P_k (1 when clipping). Returns the number of clipped cells."""
+# Slack on the bound: the cell rates are the same arithmetic, so rounding differs by ulps.
+_BOUND_SLACK = 1.0 + 1e-12
+
+
+@njit(parallel=True, cache=True)
+def _point_rate_bounds(harmonic, smallest, largest, drift, diffusivity, phi, grad,
+                       neighbour_start, neighbour_normal, neighbour_l_over_v):
+    """An upper bound of Σ_k ⟨f_k⟩ over every cell a point holds, from O(N_g)
+    work instead of O(M).
+
+    A cell's velocity is v = (1 − s̃/s) g + m(w), the factor in [1 − s̃/s_min,
+    1 − s̃/s_max] and m the interpolated mixing velocity of its bin segment,
+    which, as a ratio of two linear functions of w, runs along the straight
+    segment between its values at the ends of the w a cell can have there
+    (w < 1/2 when the upper bin is empty, w ≥ 1/2 when the lower one is).
+    The total is convex in v, so its largest value is at a corner of that
+    parallelogram. The zero mixing velocity (a cell in an empty bin) is a corner too."""
+    n_points = harmonic.shape[0]
+    n_bins = phi.shape[1]
+    bound = np.zeros(n_points)
+    for i in prange(n_points):
+        factor_lo = 1.0 - harmonic[i] / smallest[i]
+        factor_hi = 1.0 - harmonic[i] / largest[i]
+        best = 0.0
+        n_segments = max(n_bins - 1, 0) if diffusivity[i] > 0.0 else 0
+        for c in range(1 + 2 * n_segments):
+            gx = 0.0
+            gy = 0.0
+            if c > 0:
+                b0 = (c - 1) // 2
+                lower = phi[i, b0] > 0.0
+                upper = phi[i, b0 + 1] > 0.0
+                if not (lower or upper):
+                    continue
+                if (c - 1) % 2 == 0:
+                    w = 0.0 if lower else 0.5
+                else:
+                    w = 1.0 if upper else 0.5
+                gx, gy = _mixing_velocity(b0 + w, n_bins, i, diffusivity, phi, grad)
+            for factor in (factor_lo, factor_hi):
+                total = _total_face_rate(factor * drift[i, 0] + gx, factor * drift[i, 1] + gy, i,
+                                         neighbour_start, neighbour_normal, neighbour_l_over_v)
+                best = max(best, total)
+        bound[i] = best * _BOUND_SLACK
+    return bound
+
+
+def _paper_choose_impl(sizes, labels, use_labels, log_lo, log_width, n_bins, harmonic, drift, diffusivity,
+                       phi, grad, bound, neighbour_start, neighbour_normal, neighbour_l_over_v, dt, p_max, clip,
+                       point_substeps, chosen_count, chosen_cell, chosen_face, key):
+    """Each cell picks at most one face with one uniform draw u (P_k = ⟨f_k⟩Δt/n_i).
+
+    A cell's Σ_k P_k is at most its point's bound × Δt/n_i, so u above that
+    needs no rates: only the few cells that may swap compute them, and the
+    outcome is the one the full computation gives. The picks of point i are
+    listed in chosen_cell/chosen_face[i, :chosen_count[i]]. Sets
+    point_substeps[i] = n_i from the bound (1 when clipping). Returns the
+    number of clipped cells."""
     n_points, n_cells = sizes.shape
     max_degree = _max_degree(neighbour_start)
     clipped = np.zeros(n_points, dtype=np.int64)
     for i in prange(n_points):  # prange is a plain range in the serial build
-        rates = np.empty((n_cells, max_degree))  # each cell's face rates, computed once
-        totals = np.empty(n_cells)
-        worst = 0.0
-        for z in range(n_cells):
-            totals[z] = _cell_face_rates(sizes[i, z], bin_position[i, z], n_bins, i, harmonic, drift,
-                                         diffusivity, phi, grad, neighbour_start, neighbour_normal,
-                                         neighbour_l_over_v, rates[z])
-            worst = max(worst, totals[z] * dt)
-        point_substeps[i] = 1 if clip else max(1, int(np.ceil(worst / p_max)))
+        point_substeps[i] = 1 if clip else max(1, int(np.ceil(bound[i] * dt / p_max)))
         sub_dt = dt / point_substeps[i]
+        threshold = bound[i] * sub_dt
+        rates = np.empty(max_degree)
+        count = 0
         for z in range(n_cells):
-            choice[i, z] = -1
-            scale = sub_dt
-            if totals[z] * sub_dt > 1.0:  # only reachable with the volume-averaged Δt_m
-                scale = 1.0 / totals[z]
-                clipped[i] += 1
             u = uniform(key, i * n_cells + z)
+            if u >= threshold:
+                continue
+            position = _bin_position(sizes, labels, use_labels, i, z, log_lo, log_width)
+            total = _cell_face_rates(sizes[i, z], position, n_bins, i, harmonic, drift, diffusivity, phi, grad,
+                                     neighbour_start, neighbour_normal, neighbour_l_over_v, rates)
+            scale = sub_dt
+            if total * sub_dt > 1.0:  # only reachable with the volume-averaged Δt_m
+                scale = 1.0 / total
+                clipped[i] += 1
             cumulative = 0.0
             for k in range(neighbour_start[i + 1] - neighbour_start[i]):
-                cumulative += rates[z, k] * scale
+                cumulative += rates[k] * scale
                 if u < cumulative:
-                    choice[i, z] = k
+                    chosen_cell[i, count] = z
+                    chosen_face[i, count] = k
+                    count += 1
                     break
+        chosen_count[i] = count
     return clipped.sum()
 
 
@@ -366,27 +504,23 @@ PARALLEL_MIN_CELLS = 50_000
 
 
 @njit(cache=True)
-def _paper_apply(sizes, carried, edges, edge_list, local_index, choice, key):
-    """Carry out the chosen swaps on the listed edges, consuming each choice.
-
-    Serial: the work is a scan of 2M slots per edge, and parallel regions per
-    matching cost more in barriers than they saved (measured on a 24 × 24
-    lattice); serial order also needs no edge colouring."""
+def _paper_apply(sizes, carried, neighbour_start, neighbour_other, chosen_count, chosen_cell, chosen_face,
+                 arrived, key):
+    """Carry out the picks, point by point (serial: a swap touches two points),
+    each with a uniformly drawn cell of the chosen neighbour. arrived marks the
+    slots whose cell came from elsewhere this step: the point's bound does not
+    cover them in the later sub-steps."""
     n_cells = sizes.shape[1]
     swaps = 0
-    for c in range(edge_list.shape[0]):
-        e = edge_list[c]
-        for side in range(2):
-            here = edges[e, side]
-            there = edges[e, 1 - side]
-            k_here = local_index[e, side]
-            for z in range(n_cells):
-                if choice[here, z] != k_here:
-                    continue
-                choice[here, z] = -1
-                zp = int(uniform(key, (2 * e + side) * n_cells + z) * n_cells)
-                _swap_cells(sizes, carried, here, z, there, zp)
-                swaps += 1
+    for i in range(sizes.shape[0]):
+        for c in range(chosen_count[i]):
+            z = chosen_cell[i, c]
+            j = neighbour_other[neighbour_start[i] + chosen_face[i, c]]
+            zp = int(uniform(key, i * n_cells + z) * n_cells)
+            _swap_cells(sizes, carried, i, z, j, zp)
+            arrived[i, z] = True
+            arrived[j, zp] = True
+            swaps += 1
     return swaps
 
 
@@ -395,10 +529,10 @@ class PaperScheme:
     """The paper's histogram–gradient swap scheme (see the module docstring).
 
     size_range: (s_lo, s_hi) of the log-spaced bins, m. labels: optional (N, M)
-    integer array; when given, cells are binned by label (the colours of the
-    mixing drum), not by size. timestep: "local" (Δt_c from max Σ_k P_k = p_max
-    with local sub-steps) or "volume_average" (Eq. 19's Δt_m, probabilities
-    clipped at one)."""
+    integer-valued carried array; when given, cells are binned by label (the
+    colours of the mixing drum), not by size. timestep: "local" (Δt_c from the
+    largest Σ_k P_k = p_max, with local sub-steps) or "volume_average"
+    (Eq. 19's Δt_m, probabilities clipped at one)."""
 
     graph: CellGraph
     seed: int
@@ -406,6 +540,7 @@ class PaperScheme:
     size_range: tuple
     p_max: float = 0.5
     timestep: str = "local"
+
     def __post_init__(self):
         if self.timestep not in ("local", "volume_average"):
             raise ValueError(f"timestep must be 'local' or 'volume_average' (got {self.timestep!r})")
@@ -415,7 +550,6 @@ class PaperScheme:
         if not (0 < lo <= hi):
             raise ValueError(f"size_range must satisfy 0 < s_lo <= s_hi (got {self.size_range})")
         g = self.graph
-        self._all_edges = np.arange(g.n_edges, dtype=np.int64)
         # Neighbour lists in CSR order: the other cell, the offset to it, the
         # outward normal and l/V_i of each face of point i.
         order_edges = g.neighbour_edge
@@ -434,47 +568,51 @@ class PaperScheme:
         singular = np.abs(np.linalg.det(moment)) < 1e-12 * np.max(np.abs(moment), axis=(1, 2)) ** 2
         moment[singular] += np.eye(2) * 1e-30 + np.eye(2) * np.max(np.abs(moment)) * 1e-9
         self._gradient_operator = np.ascontiguousarray(np.linalg.inv(moment))
-        # Index of each edge in the neighbour list of its two cells.
-        local = np.arange(len(order_edges)) - g.neighbour_start[owner]
-        self._local_index = np.zeros((g.n_edges, 2), dtype=np.int64)
-        self._local_index[order_edges, np.where(is_first, 0, 1)] = local
         self._log_lo = np.log(lo)
         self._log_width = (np.log(hi) - np.log(lo)) / self.n_bins if hi > lo else 1.0
 
+    def _labels(self, sizes, labels):
+        """(labels, use_labels) as the kernels take them; checks a label range."""
+        if labels is None:
+            return sizes, False
+        if labels.min() < 0 or labels.max() >= self.n_bins or np.any(labels != np.floor(labels)):
+            raise ValueError(f"labels must be integers in 0..{self.n_bins - 1}")
+        return labels, True
+
     def bin_positions(self, sizes, labels=None):
-        """Bin index of every cell and its continuous position on the bin centres."""
+        """Every cell's continuous position on the bin centres (what the kernels compute per cell)."""
         if labels is not None:
-            bins = np.ascontiguousarray(labels, dtype=np.int64)
-            if bins.min() < 0 or bins.max() >= self.n_bins:
-                raise ValueError(f"labels must lie in 0..{self.n_bins - 1}")
-            return bins, bins.astype(np.float64)
-        position = (np.log(sizes) - self._log_lo) / self._log_width - 0.5
-        bins = np.clip(np.floor(position + 0.5), 0, self.n_bins - 1).astype(np.int64)
-        return bins, np.ascontiguousarray(position)
+            return np.asarray(self._labels(sizes, labels)[0], dtype=np.float64)
+        return (np.log(sizes) - self._log_lo) / self._log_width - 0.5
 
     def point_fields(self, sizes, inputs: SwapInputs, labels=None):
-        """Everything the per-cell rates read: s̃, drift g, D, φ_b and ∇φ_b."""
+        """Everything the per-cell rates read, per point: s̃, the smallest and
+        largest size, drift g, D, φ_b and ∇φ_b."""
         n = self.graph.n_cells
-        harmonic, _, _, _ = point_size_statistics(sizes)
+        label_view, use_labels = self._labels(sizes, labels)
+        mixing = inputs.diffusivity is not None
+        harmonic, smallest, largest, phi = _point_statistics(sizes, label_view, use_labels, self._log_lo,
+                                                             self._log_width, self.n_bins, mixing)
         drift = (segregation_drift(inputs.grad_pk, inputs.rho_b, inputs.c0) if inputs.grad_pk is not None
                  else np.zeros((n, 2)))
-        bins, position = self.bin_positions(sizes, labels)
-        if inputs.diffusivity is not None:
+        if mixing:
             diffusivity = inputs.diffusivity
-            phi = _histogram(bins, self.n_bins)
             grad = _least_squares_gradients(phi, self.graph.neighbour_start, self._neighbour_other,
                                             self._neighbour_offset, self._gradient_operator)
         else:  # no mixing: no histogram, no gradient work
             diffusivity = np.zeros(n)
-            phi = np.zeros((n, 1))
             grad = np.zeros((n, 1, 2))
-        return harmonic, np.ascontiguousarray(drift), np.ascontiguousarray(diffusivity), phi, grad, position
+        return harmonic, smallest, largest, np.ascontiguousarray(drift), np.ascontiguousarray(diffusivity), phi, grad
+
+    def rate_bounds(self, fields) -> np.ndarray:
+        """Per point, an upper bound of any of its cells' Σ_k ⟨f_k⟩ (1/s)."""
+        return _point_rate_bounds(*fields, self.graph.neighbour_start, self._neighbour_normal,
+                                  self._neighbour_l_over_v)
 
     def critical_dt(self, sizes, inputs: SwapInputs, labels=None) -> np.ndarray:
-        """Δt_c of every point: the Δt at which its largest Σ_k P_k is p_max."""
-        harmonic, drift, diffusivity, phi, grad, position = self.point_fields(sizes, inputs, labels)
-        rate = _max_total_rates(sizes, position, phi.shape[1], harmonic, drift, diffusivity, phi, grad,
-                                self.graph.neighbour_start, self._neighbour_normal, self._neighbour_l_over_v)
+        """Δt_c of every point: the Δt at which its bound of Σ_k P_k is p_max
+        (the bound also sets the sub-steps, so Δt_c takes none)."""
+        rate = self.rate_bounds(self.point_fields(sizes, inputs, labels))
         with np.errstate(divide="ignore"):
             return np.where(rate > 0, self.p_max / rate, np.inf)
 
@@ -497,32 +635,35 @@ class PaperScheme:
             raise ValueError("labels must be one of the carried arrays, so that they move with their cells")
         if not inputs.active or self.graph.n_edges == 0:
             return StepReport()
-        harmonic, drift, diffusivity, phi, grad, position = self.point_fields(sizes, inputs, labels)
+        fields = self.point_fields(sizes, inputs, labels)
+        harmonic, _, _, drift, diffusivity, phi, grad = fields
+        bound = self.rate_bounds(fields)
+        label_view, use_labels = self._labels(sizes, labels)
         n_points, n_cells = sizes.shape
         substeps = np.empty(n_points, dtype=np.int64)
-        choice = np.empty((n_points, n_cells), dtype=np.int64)
+        chosen_count = np.empty(n_points, dtype=np.int64)
+        chosen_cell = np.empty((n_points, n_cells), dtype=np.int32)
+        chosen_face = np.empty((n_points, n_cells), dtype=np.int32)
+        arrived = np.zeros((n_points, n_cells), dtype=np.bool_)
         clip = self.timestep == "volume_average"
-        swaps = 0
-        clipped = 0
+        kernel_args = (self._log_lo, self._log_width, phi.shape[1], harmonic, drift, diffusivity, phi, grad, bound,
+                       self.graph.neighbour_start)
         # First sub-step: every point decides from the state at the start of the
         # step (parallel), then the swaps are applied.
         choose = _paper_choose_parallel if sizes.size >= PARALLEL_MIN_CELLS else _paper_choose_serial
-        clipped += choose(sizes, position, phi.shape[1], harmonic, drift, diffusivity, phi, grad,
-                          self.graph.neighbour_start, self._neighbour_normal, self._neighbour_l_over_v,
-                          dt, self.p_max, clip, substeps, choice, step_key(self.seed, step, STREAM_SWAP))
-        swaps += _paper_apply(sizes, carried, self.graph.edges, self._all_edges, self._local_index, choice,
-                              step_key(self.seed, step, STREAM_PARTNER))
+        clipped = choose(sizes, label_view, use_labels, *kernel_args, self._neighbour_normal,
+                         self._neighbour_l_over_v, dt, self.p_max, clip, substeps, chosen_count, chosen_cell,
+                         chosen_face, step_key(self.seed, step, STREAM_SWAP))
+        swaps = _paper_apply(sizes, carried, self.graph.neighbour_start, self._neighbour_other, chosen_count,
+                             chosen_cell, chosen_face, arrived, step_key(self.seed, step, STREAM_PARTNER))
         # Local sub-stepping: the few points whose rates need n_i > 1 take their
         # remaining sub-steps in one serial kernel (tiny Voronoi cells can need
         # thousands: a Python loop over them cost seconds per step).
         busy = np.flatnonzero(substeps > 1)
         if busy.size:
-            use_labels = labels is not None
-            label_view = labels if use_labels else sizes
             late_swaps, late_clipped = _paper_late_substeps(
-                sizes, carried, label_view, use_labels, self._log_lo, self._log_width, phi.shape[1],
-                harmonic, drift, diffusivity, phi, grad, self.graph.neighbour_start, self._neighbour_other,
-                self._neighbour_normal, self._neighbour_l_over_v, dt, clip, busy, substeps,
+                sizes, carried, label_view, use_labels, *kernel_args, self._neighbour_other,
+                self._neighbour_normal, self._neighbour_l_over_v, dt, clip, busy, substeps, arrived,
                 step_key(self.seed, step, STREAM_SWAP + 16), step_key(self.seed, step, STREAM_PARTNER + 16))
             swaps += late_swaps
             clipped += late_clipped
@@ -531,12 +672,13 @@ class PaperScheme:
 
 @njit(cache=True)
 def _paper_late_substeps(sizes, carried, labels, use_labels, log_lo, log_width, n_bins, harmonic, drift,
-                         diffusivity, phi, grad, neighbour_start, neighbour_other, neighbour_normal,
-                         neighbour_l_over_v, dt, clip, busy_points, point_substeps, swap_key, partner_key):
+                         diffusivity, phi, grad, bound, neighbour_start, neighbour_other, neighbour_normal,
+                         neighbour_l_over_v, dt, clip, busy_points, point_substeps, arrived, swap_key, partner_key):
     """Sub-steps 1 .. n_i−1 of the busy points, each swap applied at once.
 
     The point fields (s̃, φ_b, ∇φ_b) stay those of the step's start; a cell's
-    bin position is recomputed from the cell now in the slot."""
+    bin position is recomputed from the cell now in the slot. The bound skips
+    the rates of the cells the point held at the start (arrived = False) only."""
     n_points, n_cells = sizes.shape
     n_max = 0
     for p in range(busy_points.shape[0]):
@@ -550,17 +692,19 @@ def _paper_late_substeps(sizes, carried, labels, use_labels, log_lo, log_width, 
             if r >= point_substeps[i]:
                 continue
             sub_dt = dt / point_substeps[i]
+            threshold = bound[i] * sub_dt
             for z in range(n_cells):
-                s = sizes[i, z]
-                position = labels[i, z] if use_labels else (np.log(s) - log_lo) / log_width - 0.5
-                total = _cell_face_rates(s, position, n_bins, i, harmonic, drift, diffusivity, phi, grad,
-                                         neighbour_start, neighbour_normal, neighbour_l_over_v, rates)
+                index = (r * n_points + i) * n_cells + z
+                u = uniform(swap_key, index)
+                if u >= threshold and not arrived[i, z]:
+                    continue
+                position = _bin_position(sizes, labels, use_labels, i, z, log_lo, log_width)
+                total = _cell_face_rates(sizes[i, z], position, n_bins, i, harmonic, drift, diffusivity, phi,
+                                         grad, neighbour_start, neighbour_normal, neighbour_l_over_v, rates)
                 scale = sub_dt
                 if total * sub_dt > 1.0:
                     scale = 1.0 / total
                     clipped += 1
-                index = (r * n_points + i) * n_cells + z
-                u = uniform(swap_key, index)
                 cumulative = 0.0
                 for k in range(neighbour_start[i + 1] - neighbour_start[i]):
                     cumulative += rates[k] * scale
@@ -568,24 +712,11 @@ def _paper_late_substeps(sizes, carried, labels, use_labels, log_lo, log_width, 
                         j = neighbour_other[neighbour_start[i] + k]
                         zp = int(uniform(partner_key, index) * n_cells)
                         _swap_cells(sizes, carried, i, z, j, zp)
+                        arrived[i, z] = True
+                        arrived[j, zp] = True
                         swaps += 1
                         break
     return swaps, clipped
-
-
-@njit(parallel=True, cache=True)
-def _max_total_rates(sizes, bin_position, n_bins, harmonic, drift, diffusivity, phi, grad,
-                     neighbour_start, neighbour_normal, neighbour_l_over_v):
-    n_points, n_cells = sizes.shape
-    max_degree = _max_degree(neighbour_start)
-    worst = np.zeros(n_points)
-    for i in prange(n_points):
-        rates = np.empty(max_degree)
-        for z in range(n_cells):
-            total = _cell_face_rates(sizes[i, z], bin_position[i, z], n_bins, i, harmonic, drift, diffusivity,
-                                     phi, grad, neighbour_start, neighbour_normal, neighbour_l_over_v, rates)
-            worst[i] = max(worst[i], total)
-    return worst
 
 
 def make_scheme(name: str, graph: CellGraph, seed: int, M: int, size_range, n_species: int = 0, **options):
