@@ -2,7 +2,12 @@
 
     python benchmarks/swap_kernels.py kernels [repeats]     # cell-steps/s, 1 and 2 threads
     python benchmarks/swap_kernels.py pareto TABLE.csv      # run time vs L1 (from the validation table)
+    python benchmarks/swap_kernels.py before-after REV [repeats]  # CPU per step: commit REV vs this tree
 
+`before-after` checks REV out in a temporary git worktree and times
+`advance` there and here in alternating single-thread subprocesses (CPU
+time, which a shared machine disturbs less than wall time), at M = 100 and
+1000 on the structured lattice, and writes benchmarks/swap_kernels_before_after.csv.
 `kernels` times `advance` on the 100 × 100 validation lattice at M = 100 for
 both schemes and both mechanisms, from the validation scenes' own initial
 states (after a warm-up that compiles the kernels), interleaving the
@@ -59,6 +64,58 @@ def kernels(repeats: int = 3):
     print(table.to_string(index=False))
 
 
+# Run in the tree being measured (its own hetmill): CPU seconds per step, one thread.
+_CPU_PER_STEP = """
+import json, sys, time
+import numba, numpy as np
+numba.set_num_threads(1)
+from hetmill.mechanisms.swaps import make_scheme
+from hetmill.validation import ValidationConfig, build_lattice, initial_sizes, swap_inputs
+mechanism, scheme_name, M, steps = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
+config = ValidationConfig(mechanism=mechanism, scheme=scheme_name, M=M)
+graph = build_lattice(config)
+sizes = initial_sizes(config, graph)
+inputs = swap_inputs(config, graph)
+scheme = make_scheme(scheme_name, graph, 1, M, (0.5e-3, 1e-3), n_species=2, p_max=config.p_max)
+dt = scheme.stable_dt(sizes, inputs)
+carried = np.zeros((0,) + sizes.shape)
+scheme.advance(sizes, carried, dt, inputs, 0)
+cpu = time.process_time()
+for step in range(1, steps + 1):
+    scheme.advance(sizes, carried, dt, inputs, step)
+print(json.dumps({"cpu_s_per_step": (time.process_time() - cpu) / steps}))
+"""
+
+
+def before_after(revision: str, repeats: int = 3):
+    import json
+    import os
+    import subprocess
+
+    repo = HERE.parent
+    before = Path("/tmp") / f"hetmill-before-{revision}"
+    if not before.exists():
+        subprocess.run(["git", "-C", str(repo), "worktree", "add", "--detach", str(before), revision], check=True)
+    env = dict(os.environ, NUMBA_NUM_THREADS="1")
+    rows = []
+    cases = [(m, s, M) for M in (100, 1000) for m in ("segregation", "mixing") for s in ("pair", "paper")]
+    for _ in range(repeats):
+        for mechanism, scheme, M in cases:
+            steps = 10 if M == 1000 else 40
+            for tree, label in ((before, f"before ({revision})"), (repo, "after")):
+                out = subprocess.run([sys.executable, "-c", _CPU_PER_STEP, mechanism, scheme, str(M), str(steps)],
+                                     cwd=tree, env=env | {"PYTHONPATH": str(tree)}, check=True,
+                                     capture_output=True, text=True).stdout
+                rows.append(dict(mechanism=mechanism, scheme=scheme, M=M, code=label,
+                                 cpu_s_per_step=json.loads(out.strip().splitlines()[-1])["cpu_s_per_step"]))
+    table = (pd.DataFrame(rows).groupby(["mechanism", "scheme", "M", "code"])["cpu_s_per_step"]
+             .agg(median="median", min="min", max="max", repeats="count").reset_index())
+    wide = table.pivot_table(index=["mechanism", "scheme", "M"], columns="code", values="median")
+    wide["speed_up"] = wide[f"before ({revision})"] / wide["after"]
+    table.to_csv(HERE / "swap_kernels_before_after.csv", index=False, float_format="%.4g")
+    print(wide.to_string(float_format=lambda v: f"{v:.4g}"))
+
+
 def pareto(table_csv: str):
     import matplotlib
 
@@ -91,5 +148,7 @@ if __name__ == "__main__":
         kernels(int(sys.argv[2]) if len(sys.argv) > 2 else 3)
     elif verb == "pareto":
         pareto(sys.argv[2])
+    elif verb == "before-after":
+        before_after(sys.argv[2], int(sys.argv[3]) if len(sys.argv) > 3 else 3)
     else:
         raise SystemExit(__doc__)

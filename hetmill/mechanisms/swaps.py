@@ -477,7 +477,7 @@ def _paper_choose_impl(sizes, labels, use_labels, log_lo, log_width, n_bins, har
             u = uniform(key, i * n_cells + z)
             if u >= threshold:
                 continue
-            position = _bin_position(sizes, labels, use_labels, i, z, log_lo, log_width)
+            position = _bin_position(sizes, labels, use_labels, i, z, log_lo, log_width) if n_bins > 1 else 0.0
             total = _cell_face_rates(sizes[i, z], position, n_bins, i, harmonic, drift, diffusivity, phi, grad,
                                      neighbour_start, neighbour_normal, neighbour_l_over_v, rates)
             scale = sub_dt
@@ -698,7 +698,7 @@ def _paper_late_substeps(sizes, carried, labels, use_labels, log_lo, log_width, 
                 u = uniform(swap_key, index)
                 if u >= threshold and not arrived[i, z]:
                     continue
-                position = _bin_position(sizes, labels, use_labels, i, z, log_lo, log_width)
+                position = _bin_position(sizes, labels, use_labels, i, z, log_lo, log_width) if n_bins > 1 else 0.0
                 total = _cell_face_rates(sizes[i, z], position, n_bins, i, harmonic, drift, diffusivity, phi,
                                          grad, neighbour_start, neighbour_normal, neighbour_l_over_v, rates)
                 scale = sub_dt
