@@ -301,3 +301,45 @@ def test_bad_inputs_are_named():
     scheme = PairScheme(structured_lattice(2, 2, 1, 1), 1)
     with pytest.raises(ValueError, match="M"):
         scheme.advance(np.zeros((4, 0)), np.zeros((0, 4, 0)), 1.0, SwapInputs(rho_b=np.ones(4)), 0)
+
+
+# ------------------------------------------------------------------ thinning bounds, lattices
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 10**6), M=st.integers(1, 40), polydisperse=st.booleans(),
+       segregation=st.booleans(), mixing=st.booleans())
+def test_paper_rate_bound_covers_every_cell(seed, M, polydisperse, segregation, mixing):
+    """The paper scheme skips the rates of cells whose draw is above the point's
+    bound × Δt: that is exact only if no cell's Σ_k ⟨f_k⟩ exceeds the bound."""
+    from hetmill.mechanisms.swaps import _cell_face_rates
+
+    rng = np.random.default_rng(seed)
+    graph = voronoi_lattice(40, 0.01, 0.01, seed)
+    sizes = random_state(rng, graph.n_cells, M, polydisperse)
+    n = graph.n_cells
+    inputs = SwapInputs(rho_b=np.full(n, RHO_B), grad_pk=rng.normal(size=(n, 2)) if segregation else None,
+                        diffusivity=rng.uniform(0, 1e-6, n) if mixing or not segregation else None)
+    scheme = PaperScheme(graph, seed=1, n_bins=max(1, int(round(np.sqrt(M)))), size_range=(0.5e-3, 2e-3))
+    fields = scheme.point_fields(sizes, inputs)
+    harmonic, _, _, drift, diffusivity, phi, grad = fields
+    bound = scheme.rate_bounds(fields)
+    position = scheme.bin_positions(sizes)
+    buffer = np.empty(16)
+    for i in range(n):
+        worst = max(_cell_face_rates(sizes[i, z], position[i, z], phi.shape[1], i, harmonic, drift, diffusivity,
+                                     phi, grad, graph.neighbour_start, scheme._neighbour_normal,
+                                     scheme._neighbour_l_over_v, buffer) for z in range(M))
+        assert worst <= bound[i]
+
+
+def test_lloyd_relaxation_evens_the_voronoi_volumes_and_keeps_the_square():
+    raw = voronoi_lattice(400, 0.02, 0.02, 3)
+    relaxed = voronoi_lattice(400, 0.02, 0.02, 3, lloyd_iterations=30)
+    for graph in (raw, relaxed):
+        assert graph.volumes.sum() == pytest.approx(0.02 * 0.02, rel=1e-12)
+        assert np.all((graph.centres > 0) & (graph.centres < 0.02))
+    spread = [g.volumes.std() / g.volumes.mean() for g in (raw, relaxed)]
+    assert spread[1] < 0.5 * spread[0]
+    with pytest.raises(ValueError, match="lloyd_iterations"):
+        voronoi_lattice(10, 1.0, 1.0, 1, lloyd_iterations=-1)
