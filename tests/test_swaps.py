@@ -251,13 +251,13 @@ def _paper_rates(scheme, sizes, fields):
     """⟨f⟩ of every cell of the first two points toward their only face."""
     from hetmill.mechanisms.swaps import _cell_face_rates
 
-    harmonic, _, _, drift, diffusivity, phi, grad = fields
+    face_harmonic, _, _, drift, diffusivity, phi, grad = fields
     position = scheme.bin_positions(sizes)
     rates = np.zeros((2, sizes.shape[1]))
     buffer = np.empty(1)
     for i in range(2):
         for z in range(sizes.shape[1]):
-            rates[i, z] = _cell_face_rates(sizes[i, z], position[i, z], phi.shape[1], i, harmonic, drift,
+            rates[i, z] = _cell_face_rates(sizes[i, z], position[i, z], phi.shape[1], i, face_harmonic, drift,
                                            diffusivity, phi, grad, scheme.graph.neighbour_start,
                                            scheme._neighbour_normal, scheme._neighbour_l_over_v, buffer)
     return rates
@@ -322,12 +322,12 @@ def test_paper_rate_bound_covers_every_cell(seed, M, polydisperse, segregation, 
                         diffusivity=rng.uniform(0, 1e-6, n) if mixing or not segregation else None)
     scheme = PaperScheme(graph, seed=1, n_bins=max(1, int(round(np.sqrt(M)))), size_range=(0.5e-3, 2e-3))
     fields = scheme.point_fields(sizes, inputs)
-    harmonic, _, _, drift, diffusivity, phi, grad = fields
+    face_harmonic, _, _, drift, diffusivity, phi, grad = fields
     bound = scheme.rate_bounds(fields)
     position = scheme.bin_positions(sizes)
     buffer = np.empty(16)
     for i in range(n):
-        worst = max(_cell_face_rates(sizes[i, z], position[i, z], phi.shape[1], i, harmonic, drift, diffusivity,
+        worst = max(_cell_face_rates(sizes[i, z], position[i, z], phi.shape[1], i, face_harmonic, drift, diffusivity,
                                      phi, grad, graph.neighbour_start, scheme._neighbour_normal,
                                      scheme._neighbour_l_over_v, buffer) for z in range(M))
         assert worst <= bound[i]

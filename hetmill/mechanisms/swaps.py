@@ -15,7 +15,9 @@ probability that the edge is active (the fraction of classes holding it). In exp
 is a two-point flux for all sizes at once: no histogram, no gradient.
 
 "paper" (Eq. 14–16). Every cell gets a frequency per face k,
-f_k = l_k/V_i [(1 − s̃/s) g·n_k − D (∇φ_b·n_k)/φ_b], the per-bin gradients
+f_k = l_k/V_i [(1 − s̃_k/s) g·n_k − D (∇φ_b·n_k)/φ_b], s̃_k the harmonic mean
+size of the cells of both points of the face (a point's own s̃ would freeze
+segregation at M = 1, where it is the cell's own size), the per-bin gradients
 coming from a log-spaced histogram (N_g = max(round √M, species) bins) and a
 least-squares fit over the Voronoi neighbours, interpolated to the cell's own
 size. One uniform draw picks face k with probability P_k = ⟨f_k⟩Δt (so
@@ -381,26 +383,25 @@ def _mixing_velocity(position, n_bins, i, diffusivity, phi, grad):
 
 
 @njit(inline="always", cache=True)
-def _total_face_rate(vx, vy, i, neighbour_start, neighbour_normal, neighbour_l_over_v):
-    total = 0.0
-    for k in range(neighbour_start[i], neighbour_start[i + 1]):
-        total += max((vx * neighbour_normal[k, 0] + vy * neighbour_normal[k, 1]) * neighbour_l_over_v[k], 0.0)
-    return total
+def _face_rate(k, inverse_size, mx, my, i, face_harmonic, drift, neighbour_normal, neighbour_l_over_v):
+    """⟨f_k⟩ of face k (CSR index) of point i for a cell of size 1/inverse_size
+    and mixing velocity m: l_k/V_i [v·n_k]⁺, v = (1 − s̃_k/s) g + m."""
+    factor = 1.0 - face_harmonic[k] * inverse_size
+    vx = factor * drift[i, 0] + mx
+    vy = factor * drift[i, 1] + my
+    # Macaulay bracket: the other side sends the opposite flux
+    return max((vx * neighbour_normal[k, 0] + vy * neighbour_normal[k, 1]) * neighbour_l_over_v[k], 0.0)
 
 
 @njit(cache=True)
-def _cell_face_rates(s, position, n_bins, i, harmonic, drift, diffusivity, phi, grad,
+def _cell_face_rates(s, position, n_bins, i, face_harmonic, drift, diffusivity, phi, grad,
                      neighbour_start, neighbour_normal, neighbour_l_over_v, rates):
     """rates[k] = ⟨f_k⟩ for a cell of size s at point i (Eq. 15 without the 1/ρ*);
     returns Σ_k rates[k]."""
-    gx, gy = _mixing_velocity(position, n_bins, i, diffusivity, phi, grad)
-    factor = 1.0 - harmonic[i] / s
-    vx = factor * drift[i, 0] + gx
-    vy = factor * drift[i, 1] + gy
+    mx, my = _mixing_velocity(position, n_bins, i, diffusivity, phi, grad)
     total = 0.0
     for k in range(neighbour_start[i], neighbour_start[i + 1]):
-        f = (vx * neighbour_normal[k, 0] + vy * neighbour_normal[k, 1]) * neighbour_l_over_v[k]
-        f = max(f, 0.0)  # Macaulay bracket: the other side sends the opposite flux
+        f = _face_rate(k, 1.0 / s, mx, my, i, face_harmonic, drift, neighbour_normal, neighbour_l_over_v)
         rates[k - neighbour_start[i]] = f
         total += f
     return total
@@ -411,24 +412,23 @@ _BOUND_SLACK = 1.0 + 1e-12
 
 
 @njit(parallel=True, cache=True)
-def _point_rate_bounds(harmonic, smallest, largest, drift, diffusivity, phi, grad,
+def _point_rate_bounds(face_harmonic, smallest, largest, drift, diffusivity, phi, grad,
                        neighbour_start, neighbour_normal, neighbour_l_over_v):
     """An upper bound of Σ_k ⟨f_k⟩ over every cell a point holds, from O(N_g)
     work instead of O(M).
 
-    A cell's velocity is v = (1 − s̃/s) g + m(w), the factor in [1 − s̃/s_min,
-    1 − s̃/s_max] and m the interpolated mixing velocity of its bin segment,
-    which, as a ratio of two linear functions of w, runs along the straight
-    segment between its values at the ends of the w a cell can have there
-    (w < 1/2 when the upper bin is empty, w ≥ 1/2 when the lower one is).
-    The total is convex in v, so its largest value is at a corner of that
-    parallelogram. The zero mixing velocity (a cell in an empty bin) is a corner too."""
-    n_points = harmonic.shape[0]
+    On face k a cell's velocity is v_k = (1 − s̃_k/s) g + m(w): affine in 1/s,
+    which lies in [1/s_max, 1/s_min], and in m, the interpolated mixing
+    velocity of its bin segment, which, as a ratio of two linear functions
+    of w, runs along the straight segment between its values at the ends of
+    the w a cell can have there (w < 1/2 when the upper bin is empty, w ≥ 1/2
+    when the lower one is). Σ_k [v_k·n_k]⁺ is convex in (1/s, m), so its
+    largest value is at a corner. The zero mixing velocity (a cell in an
+    empty bin) is a corner too."""
+    n_points = smallest.shape[0]
     n_bins = phi.shape[1]
     bound = np.zeros(n_points)
     for i in prange(n_points):
-        factor_lo = 1.0 - harmonic[i] / smallest[i]
-        factor_hi = 1.0 - harmonic[i] / largest[i]
         best = 0.0
         n_segments = max(n_bins - 1, 0) if diffusivity[i] > 0.0 else 0
         for c in range(1 + 2 * n_segments):
@@ -445,15 +445,17 @@ def _point_rate_bounds(harmonic, smallest, largest, drift, diffusivity, phi, gra
                 else:
                     w = 1.0 if upper else 0.5
                 gx, gy = _mixing_velocity(b0 + w, n_bins, i, diffusivity, phi, grad)
-            for factor in (factor_lo, factor_hi):
-                total = _total_face_rate(factor * drift[i, 0] + gx, factor * drift[i, 1] + gy, i,
-                                         neighbour_start, neighbour_normal, neighbour_l_over_v)
+            for inverse_size in (1.0 / smallest[i], 1.0 / largest[i]):
+                total = 0.0
+                for k in range(neighbour_start[i], neighbour_start[i + 1]):
+                    total += _face_rate(k, inverse_size, gx, gy, i, face_harmonic, drift, neighbour_normal,
+                                        neighbour_l_over_v)
                 best = max(best, total)
         bound[i] = best * _BOUND_SLACK
     return bound
 
 
-def _paper_choose_impl(sizes, labels, use_labels, log_lo, log_width, n_bins, harmonic, drift, diffusivity,
+def _paper_choose_impl(sizes, labels, use_labels, log_lo, log_width, n_bins, face_harmonic, drift, diffusivity,
                        phi, grad, bound, neighbour_start, neighbour_normal, neighbour_l_over_v, dt, p_max, clip,
                        point_substeps, chosen_count, chosen_cell, chosen_face, key):
     """Each cell picks at most one face with one uniform draw u (P_k = ⟨f_k⟩Δt/n_i).
@@ -478,7 +480,7 @@ def _paper_choose_impl(sizes, labels, use_labels, log_lo, log_width, n_bins, har
             if u >= threshold:
                 continue
             position = _bin_position(sizes, labels, use_labels, i, z, log_lo, log_width) if n_bins > 1 else 0.0
-            total = _cell_face_rates(sizes[i, z], position, n_bins, i, harmonic, drift, diffusivity, phi, grad,
+            total = _cell_face_rates(sizes[i, z], position, n_bins, i, face_harmonic, drift, diffusivity, phi, grad,
                                      neighbour_start, neighbour_normal, neighbour_l_over_v, rates)
             scale = sub_dt
             if total * sub_dt > 1.0:  # only reachable with the volume-averaged Δt_m
@@ -558,6 +560,7 @@ class PaperScheme:
         is_first = first == owner
         other = np.where(is_first, g.edges[order_edges, 1], first)
         sign = np.where(is_first, 1.0, -1.0)
+        self._neighbour_owner = owner
         self._neighbour_other = np.ascontiguousarray(other)
         self._neighbour_normal = np.ascontiguousarray(g.edge_normals[order_edges] * sign[:, None])
         self._neighbour_l_over_v = np.ascontiguousarray(g.edge_lengths[order_edges] / g.volumes[owner])
@@ -586,8 +589,9 @@ class PaperScheme:
         return (np.log(sizes) - self._log_lo) / self._log_width - 0.5
 
     def point_fields(self, sizes, inputs: SwapInputs, labels=None):
-        """Everything the per-cell rates read, per point: s̃, the smallest and
-        largest size, drift g, D, φ_b and ∇φ_b."""
+        """Everything the per-cell rates read: per face (CSR order) s̃_k, the
+        harmonic mean of both points' cells; per point the smallest and largest
+        size, drift g, D, φ_b and ∇φ_b."""
         n = self.graph.n_cells
         label_view, use_labels = self._labels(sizes, labels)
         mixing = inputs.diffusivity is not None
@@ -602,7 +606,10 @@ class PaperScheme:
         else:  # no mixing: no histogram, no gradient work
             diffusivity = np.zeros(n)
             grad = np.zeros((n, 1, 2))
-        return harmonic, smallest, largest, np.ascontiguousarray(drift), np.ascontiguousarray(diffusivity), phi, grad
+        face_harmonic = np.ascontiguousarray(2.0 / (1.0 / harmonic[self._neighbour_owner]
+                                                    + 1.0 / harmonic[self._neighbour_other]))
+        return (face_harmonic, smallest, largest, np.ascontiguousarray(drift), np.ascontiguousarray(diffusivity),
+                phi, grad)
 
     def rate_bounds(self, fields) -> np.ndarray:
         """Per point, an upper bound of any of its cells' Σ_k ⟨f_k⟩ (1/s)."""
@@ -636,7 +643,7 @@ class PaperScheme:
         if not inputs.active or self.graph.n_edges == 0:
             return StepReport()
         fields = self.point_fields(sizes, inputs, labels)
-        harmonic, _, _, drift, diffusivity, phi, grad = fields
+        face_harmonic, _, _, drift, diffusivity, phi, grad = fields
         bound = self.rate_bounds(fields)
         label_view, use_labels = self._labels(sizes, labels)
         n_points, n_cells = sizes.shape
@@ -646,7 +653,7 @@ class PaperScheme:
         chosen_face = np.empty((n_points, n_cells), dtype=np.int32)
         arrived = np.zeros((n_points, n_cells), dtype=np.bool_)
         clip = self.timestep == "volume_average"
-        kernel_args = (self._log_lo, self._log_width, phi.shape[1], harmonic, drift, diffusivity, phi, grad, bound,
+        kernel_args = (self._log_lo, self._log_width, phi.shape[1], face_harmonic, drift, diffusivity, phi, grad, bound,
                        self.graph.neighbour_start)
         # First sub-step: every point decides from the state at the start of the
         # step (parallel), then the swaps are applied.
@@ -671,7 +678,7 @@ class PaperScheme:
 
 
 @njit(cache=True)
-def _paper_late_substeps(sizes, carried, labels, use_labels, log_lo, log_width, n_bins, harmonic, drift,
+def _paper_late_substeps(sizes, carried, labels, use_labels, log_lo, log_width, n_bins, face_harmonic, drift,
                          diffusivity, phi, grad, bound, neighbour_start, neighbour_other, neighbour_normal,
                          neighbour_l_over_v, dt, clip, busy_points, point_substeps, arrived, swap_key, partner_key):
     """Sub-steps 1 .. n_i−1 of the busy points, each swap applied at once.
@@ -699,7 +706,7 @@ def _paper_late_substeps(sizes, carried, labels, use_labels, log_lo, log_width, 
                 if u >= threshold and not arrived[i, z]:
                     continue
                 position = _bin_position(sizes, labels, use_labels, i, z, log_lo, log_width) if n_bins > 1 else 0.0
-                total = _cell_face_rates(sizes[i, z], position, n_bins, i, harmonic, drift, diffusivity, phi,
+                total = _cell_face_rates(sizes[i, z], position, n_bins, i, face_harmonic, drift, diffusivity, phi,
                                          grad, neighbour_start, neighbour_normal, neighbour_l_over_v, rates)
                 scale = sub_dt
                 if total * sub_dt > 1.0:
