@@ -44,6 +44,14 @@ from hetmill.mechanisms.segregation import point_size_statistics, segregation_dr
 from hetmill.rng import STREAM_PARTNER, STREAM_PERMUTATION, STREAM_SWAP, mix64, step_key, uniform
 
 SCHEMES = ("pair", "paper")
+# More local sub-steps than this in one step means Δt is far above Δt_c: refuse it.
+MAX_SUBSTEPS = 100_000
+
+
+def _check_substeps(worst: float, dt: float, scheme: str):
+    if not worst <= MAX_SUBSTEPS:
+        raise ValueError(f"{scheme} scheme: Δt = {dt:.3g} s needs {worst:.3g} local sub-steps (more than "
+                         f"{MAX_SUBSTEPS}); take a Δt closer to stable_dt()")
 
 
 @dataclass
@@ -262,6 +270,8 @@ class PairScheme:
         if not inputs.active or self.graph.n_edges == 0:
             return StepReport()
         seg, mix, bound = self.edge_rates(sizes, inputs, slot_of_point)
+        worst = float(np.max(bound, initial=0.0)) * dt / self.p_max
+        _check_substeps(worst, dt, "pair")
         substeps = np.maximum(1, np.ceil(bound * dt / self.p_max)).astype(np.int64)
         # exact: one draw per pair; substeps still reports what the bounded mode would take
         taken = np.ones_like(substeps) if self.exact_substeps else substeps
@@ -568,8 +578,11 @@ class PaperScheme:
         self._neighbour_offset = np.ascontiguousarray(offset / np.sum(offset ** 2, axis=1)[:, None])  # w = 1/d²
         moment = np.zeros((g.n_cells, 2, 2))
         np.add.at(moment, owner, offset[:, :, None] * offset[:, None, :] / np.sum(offset ** 2, axis=1)[:, None, None])
-        singular = np.abs(np.linalg.det(moment)) < 1e-12 * np.max(np.abs(moment), axis=(1, 2)) ** 2
-        moment[singular] += np.eye(2) * 1e-30 + np.eye(2) * np.max(np.abs(moment)) * 1e-9
+        # A point with collinear neighbours, or none, has a singular moment: regularise it
+        # on the graph's scale (its gradient is then ~0 across the missing direction).
+        scale = max(float(np.max(np.abs(moment), initial=0.0)), 1e-300)
+        singular = np.abs(np.linalg.det(moment)) <= 1e-12 * scale ** 2
+        moment[singular] += np.eye(2) * scale * 1e-9
         self._gradient_operator = np.ascontiguousarray(np.linalg.inv(moment))
         self._log_lo = np.log(lo)
         self._log_width = (np.log(hi) - np.log(lo)) / self.n_bins if hi > lo else 1.0
@@ -645,6 +658,9 @@ class PaperScheme:
         fields = self.point_fields(sizes, inputs, labels)
         face_harmonic, _, _, drift, diffusivity, phi, grad = fields
         bound = self.rate_bounds(fields)
+        clip = self.timestep == "volume_average"
+        if not clip:
+            _check_substeps(float(np.max(bound, initial=0.0)) * dt / self.p_max, dt, "paper")
         label_view, use_labels = self._labels(sizes, labels)
         n_points, n_cells = sizes.shape
         substeps = np.empty(n_points, dtype=np.int64)
@@ -652,7 +668,6 @@ class PaperScheme:
         chosen_cell = np.empty((n_points, n_cells), dtype=np.int32)
         chosen_face = np.empty((n_points, n_cells), dtype=np.int32)
         arrived = np.zeros((n_points, n_cells), dtype=np.bool_)
-        clip = self.timestep == "volume_average"
         kernel_args = (self._log_lo, self._log_width, phi.shape[1], face_harmonic, drift, diffusivity, phi, grad, bound,
                        self.graph.neighbour_start)
         # First sub-step: every point decides from the state at the start of the
@@ -670,7 +685,7 @@ class PaperScheme:
         if busy.size:
             late_swaps, late_clipped = _paper_late_substeps(
                 sizes, carried, label_view, use_labels, *kernel_args, self._neighbour_other,
-                self._neighbour_normal, self._neighbour_l_over_v, dt, clip, busy, substeps, arrived,
+                self._neighbour_normal, self._neighbour_l_over_v, dt, self.p_max, clip, busy, substeps, arrived,
                 step_key(self.seed, step, STREAM_SWAP + 16), step_key(self.seed, step, STREAM_PARTNER + 16))
             swaps += late_swaps
             clipped += late_clipped
@@ -680,12 +695,15 @@ class PaperScheme:
 @njit(cache=True)
 def _paper_late_substeps(sizes, carried, labels, use_labels, log_lo, log_width, n_bins, face_harmonic, drift,
                          diffusivity, phi, grad, bound, neighbour_start, neighbour_other, neighbour_normal,
-                         neighbour_l_over_v, dt, clip, busy_points, point_substeps, arrived, swap_key, partner_key):
+                         neighbour_l_over_v, dt, p_max, clip, busy_points, point_substeps, arrived, swap_key,
+                         partner_key):
     """Sub-steps 1 .. n_i−1 of the busy points, each swap applied at once.
 
     The point fields (s̃, φ_b, ∇φ_b) stay those of the step's start; a cell's
     bin position is recomputed from the cell now in the slot. The bound skips
-    the rates of the cells the point held at the start (arrived = False) only."""
+    the rates of the cells the point held at the start (arrived = False) only.
+    A cell that arrived faster than n_i allows splits its sub-step further
+    (local mode), so no probability exceeds p_max."""
     n_points, n_cells = sizes.shape
     n_max = 0
     for p in range(busy_points.shape[0]):
@@ -708,20 +726,28 @@ def _paper_late_substeps(sizes, carried, labels, use_labels, log_lo, log_width, 
                 position = _bin_position(sizes, labels, use_labels, i, z, log_lo, log_width) if n_bins > 1 else 0.0
                 total = _cell_face_rates(sizes[i, z], position, n_bins, i, face_harmonic, drift, diffusivity, phi,
                                          grad, neighbour_start, neighbour_normal, neighbour_l_over_v, rates)
-                scale = sub_dt
-                if total * sub_dt > 1.0:
+                n_split = 1 if clip else min(max(1, int(np.ceil(total * sub_dt / p_max))), MAX_SUBSTEPS)
+                scale = sub_dt / n_split
+                if total * scale > 1.0:
                     scale = 1.0 / total
                     clipped += 1
-                cumulative = 0.0
-                for k in range(neighbour_start[i + 1] - neighbour_start[i]):
-                    cumulative += rates[k] * scale
-                    if u < cumulative:
-                        j = neighbour_other[neighbour_start[i] + k]
-                        zp = int(uniform(partner_key, index) * n_cells)
-                        _swap_cells(sizes, carried, i, z, j, zp)
-                        arrived[i, z] = True
-                        arrived[j, zp] = True
-                        swaps += 1
+                for split in range(n_split):
+                    if split > 0:
+                        u = uniform(mix64(swap_key + np.uint64(split)), index)
+                    cumulative = 0.0
+                    moved = False
+                    for k in range(neighbour_start[i + 1] - neighbour_start[i]):
+                        cumulative += rates[k] * scale
+                        if u < cumulative:
+                            j = neighbour_other[neighbour_start[i] + k]
+                            zp = int(uniform(partner_key, index) * n_cells)
+                            _swap_cells(sizes, carried, i, z, j, zp)
+                            arrived[i, z] = True
+                            arrived[j, zp] = True
+                            swaps += 1
+                            moved = True
+                            break
+                    if moved:
                         break
     return swaps, clipped
 
