@@ -73,6 +73,10 @@ class MillConfig:
             raise ValueError(f"mill: revolutions must be positive (got {self.revolutions})")
         if not 0 < self.feed_size_min_mm <= self.feed_size_max_mm:
             raise ValueError("mill: need 0 < feed_size_min_mm <= feed_size_max_mm")
+        for key in ("c0_per_s", "mixing_l"):
+            value = getattr(self, key)
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"mill: {key} must be finite and positive (got {value})")
         if not 0 < self.p_max <= 1:
             raise ValueError(f"mill: p_max must lie in (0, 1] (got {self.p_max})")
         CrushingParameters.from_dict(self.crushing_law)  # fail early on a bad key

@@ -73,7 +73,7 @@ class GridFields:
         if not mask.any():
             raise ValueError(f"{self.source}: 'mask' is empty: no charge on the grid")
         set_("mask", mask)
-        for name in ("rho_b", "velocity_x", "velocity_y"):
+        for name in GRID_ARRAYS:  # outside the mask nothing is read
             if not np.all(np.isfinite(self.__getattribute__(name)[mask])):
                 raise ValueError(f"{self.source}: '{name}' is not finite inside the mask")
         for name in SCALARS:
