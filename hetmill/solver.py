@@ -22,6 +22,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
 from hetmill.kinematics.pipeline import KinematicsResult
 from hetmill.mechanisms.crushing import N_PROPERTIES, CrushingParameters, KineticCrushing
@@ -138,6 +139,17 @@ class MillResult:
     steps_per_revolution: float
 
 
+@njit(cache=True)
+def _tracer_slots(tracer_row, n_tracers):
+    """Slot of every tracer id (one scan; np.nonzero built index arrays of the whole state)."""
+    slots = np.full(n_tracers, -1, dtype=np.int64)
+    for i in range(tracer_row.shape[0]):
+        for z in range(tracer_row.shape[1]):
+            if tracer_row[i, z] >= 0:
+                slots[int(tracer_row[i, z])] = i
+    return slots
+
+
 def _check_fields(kin: KinematicsResult, config: MillConfig):
     needed = ["rho_b"]
     if config.crushing:
@@ -244,9 +256,7 @@ class MillSolver:
     def _record(self, state: MillState, h: MillHistory) -> None:
         n = state.step
         if self.config.n_tracers:
-            slot, z = np.nonzero(state.carried[TRACER_ROW] >= 0)
-            ids = state.carried[TRACER_ROW, slot, z].astype(np.int64)
-            h.tracer_point[n, ids] = state.point_of_slot()[slot]
+            h.tracer_point[n] = state.point_of_slot()[_tracer_slots(state.carried[TRACER_ROW], self.config.n_tracers)]
         hit = np.flatnonzero(h.output_steps == n)
         if hit.size:
             h.output_sizes[hit[0]] = state.at_points(state.sizes)

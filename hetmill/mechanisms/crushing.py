@@ -90,11 +90,28 @@ def _draw_properties(sizes, out, key, sigma_ref, s_ref, w_s, w_v):
             out[IMPACT_FACTOR, i, z] = _weibull(uniform(key, c + 1), w_v, 1.0)
 
 
+@njit(inline="always", cache=True)
+def _impact_stress(sizes, i, z, s, impact_factor, speed_scale, rho_m):
+    """σ = χ ρ_m (ξ a_v v'^b_v)² of cell (i, z) of size s, χ from its neighbours z ± 1."""
+    n_cells = sizes.shape[1]
+    left = sizes[i, z - 1] if z > 0 else sizes[i, n_cells - 1]
+    right = sizes[i, z + 1] if z < n_cells - 1 else sizes[i, 0]
+    s_n = 2.0 / (1.0 / left + 1.0 / right)
+    cushion = min(1.0, (2.0 * s_n / (s + s_n)) ** 2)
+    v = impact_factor * speed_scale
+    return cushion * rho_m * v * v
+
+
 @njit(parallel=True, cache=True)
 def _crush(sizes, carried, speed_scale, strike_rate, dt, key, rho_m, s_min, k, lam, sigma_ref, s_ref,
            w_s, w_v, redraw):
     """One step of the law on every slot. speed_scale[i] = a_v (v'/1 m/s)^b_v and
-    strike_rate[i] = v'/n at the point where slot i sits. Returns breaks per slot."""
+    strike_rate[i] = v'/n at the point where slot i sits. Returns breaks per slot.
+
+    Quenched ξ: the load test comes first and the strike draw only for a cell its load
+    can break. Draws are counter-based (keyed by cell), so skipping one changes no
+    other: the result is that of drawing first, at a fraction of the cost once the
+    charge has stalled (most cells are struck every step and survive)."""
     n_slots, n_cells = sizes.shape
     breaks = np.zeros(n_slots, dtype=np.int64)
     # F(1) of the fragment Weibull: X is drawn from (0, F(1)) of its CDF, i.e. truncated to (0, 1)
@@ -106,19 +123,18 @@ def _crush(sizes, carried, speed_scale, strike_rate, dt, key, rho_m, s_min, k, l
             s = sizes[i, z]
             if s < s_min:
                 continue
+            # z − 1 may already have broken in this step (z runs in order: deterministic)
+            if not redraw and (_impact_stress(sizes, i, z, s, carried[IMPACT_FACTOR, i, z], speed_scale[i], rho_m)
+                               <= carried[STRENGTH, i, z]):
+                continue
             c = (i * n_cells + z) * _DRAWS
             if uniform(key, c) >= 1.0 - np.exp(-strike_rate[i] / s * dt):
                 continue
             if redraw:
                 carried[IMPACT_FACTOR, i, z] = _weibull(uniform(key, c + 3), w_v, 1.0)
-            # z − 1 may already have broken in this step (z runs in order: deterministic)
-            left = sizes[i, z - 1] if z > 0 else sizes[i, n_cells - 1]
-            right = sizes[i, z + 1] if z < n_cells - 1 else sizes[i, 0]
-            s_n = 2.0 / (1.0 / left + 1.0 / right)
-            cushion = min(1.0, (2.0 * s_n / (s + s_n)) ** 2)
-            v = carried[IMPACT_FACTOR, i, z] * speed_scale[i]
-            if cushion * rho_m * v * v <= carried[STRENGTH, i, z]:
-                continue
+                if (_impact_stress(sizes, i, z, s, carried[IMPACT_FACTOR, i, z], speed_scale[i], rho_m)
+                        <= carried[STRENGTH, i, z]):
+                    continue
             x = lam * (-np.log(1.0 - uniform(key, c + 1) * below_one)) ** (1.0 / k)
             if x <= 0.0:  # u = 0 exactly: keep a positive size
                 x = 1e-12

@@ -1,0 +1,40 @@
+"""python -m benchmarks NAME [ARGS]: run one benchmark (its CSV/PNG land in benchmarks/).
+
+Every benchmark is a module of this folder run as a script, its arguments passed on;
+`python -m benchmarks` lists them. docs/benchmarks.md gives each one's command and output.
+"""
+from __future__ import annotations
+
+import runpy
+import sys
+
+BENCHMARKS = {
+    "dem_threads": "serial LIGGGHTS vs mpirun -np 2 (dem_threads.csv/png)",
+    "coarse_grain_ag_mill": "coarse-graining the AG-mill dump (coarse_grain_ag_mill.csv)",
+    "coarse_grain_scaling": "coarse-graining cost against particle count (coarse_grain_scaling.csv/png)",
+    "kinematics_timing": "kinematics stage time against steps per revolution (kinematics_timing.csv/png)",
+    "swap_kernels": "swap kernels on the validation lattice; `pareto TABLE` (swap_kernels.csv, validation_pareto.png)",
+    "mill_timing": "AG mill, 13 revolutions, exact and bounded sub-steps (mill_timing.csv/png)",
+    "mill_study": "AG-mill studies of issue 6 (mill_study.csv, mill_*.png)",
+    "mill_pareto": "AG mill: run time against d50/PSD error over M, steps/rev, streamlines (mill_pareto.csv/png)",
+    "kernel_throughput": "cell-steps/s of advection, crushing, segregation, mixing on 1 and 2 threads (kernel_throughput.csv/png)",
+    "mill_scaling": "mill run time against M and the number of points, fitted exponents (mill_scaling.csv/png)",
+    "dem_ratio": "heterarchical run against a DEM of the same mill for 13 revolutions (dem_ratio.csv)",
+    "mill_profile": "cProfile of the mill loop by stage; before/after of the optimisation (mill_profile*.csv)",
+}
+
+
+def main() -> int:
+    if len(sys.argv) < 2 or sys.argv[1] not in BENCHMARKS:
+        print(__doc__)
+        for name, what in BENCHMARKS.items():
+            print(f"  {name:22s} {what}")
+        return 0 if len(sys.argv) < 2 else 2
+    name = sys.argv[1]
+    sys.argv = [f"benchmarks/{name}.py", *sys.argv[2:]]
+    runpy.run_module(f"benchmarks.{name}", run_name="__main__", alter_sys=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
