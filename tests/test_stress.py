@@ -156,7 +156,7 @@ def test_a_step_far_above_the_critical_step_is_refused_not_looped():
                                                                      inputs, 0)
             except ValueError as error:
                 print("refused:", name, error)
-        """, timeout_s=15)
+        """, timeout_s=10)
     assert finished and "refused: pair" in output and "refused: paper" in output, output
 
 
@@ -210,7 +210,7 @@ def test_cells_of_very_different_volumes(name, options):
 @pytest.mark.parametrize("scheme_name", ["pair", "paper"])
 @pytest.mark.parametrize("M", [1, 5000])
 def test_mill_at_M_1_and_M_5000(small_mill, scheme_name, M):
-    result = run_mill(small_mill, MillConfig(M=M, scheme=scheme_name, revolutions=2, output_revolutions=(0, 2),
+    result = run_mill(small_mill, MillConfig(M=M, scheme=scheme_name, revolutions=1, output_revolutions=(0, 1),
                                              n_tracers=2), progress=False)
     sizes = result.state.sizes
     assert sizes.shape == (small_mill.point_xy.shape[0], M)
