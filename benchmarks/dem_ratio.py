@@ -4,8 +4,9 @@
 
 The DEM time is an EXTRAPOLATION, not a 13-revolution run: 13 × (steps per revolution) ×
 (particles) / (particle-steps per second), with the rate measured two ways — the serial
-runs of benchmarks/dem_threads.csv (median) and the AG-mill run of dem_summary.json (3 rev
-run-up + 2 sampled; its rate depends on the load it met). The DEM is the 0.3 m slab of
+runs of benchmarks/dem_threads.csv (median), and the AG-mill run of dem_summary.json (3 rev
+run-up + 2 sampled) per CPU second (the rule's Snakemake benchmark file) and per wall second
+(which depends on the load it met). The DEM is the 0.3 m slab of
 1332 rocks of 100–200 mm that the kinematics come from; it neither breaks rocks nor holds
 fragments. The heterarchical time is that of 13 revolutions of the AG mill, all three
 mechanisms, M = 100 (2961 points): benchmarks/mill_timing.csv (measured over 13
@@ -19,21 +20,30 @@ import json
 
 import pandas as pd
 
-from benchmarks.common import HERE, ag_file
+from benchmarks.common import HERE, RESULTS, ag_file
 
 REVOLUTIONS = 13
+
+
+def dem_cpu_s(dem_summary) -> float:
+    """CPU s of the dem_run rule: results/benchmarks/dem/<run>.run.tsv (Snakemake's benchmark file)."""
+    tsv = RESULTS / "benchmarks" / "dem" / f"{dem_summary.parent.name}.run.tsv"
+    return float(pd.read_csv(tsv, sep="\t")["cpu_time"].iloc[0])
 
 
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--dem-summary")
     args = parser.parse_args()
-    dem = json.loads(ag_file("dem", "dem_summary.json", args.dem_summary).read_text())
+    dem_file = ag_file("dem", "dem_summary.json", args.dem_summary)
+    dem = json.loads(dem_file.read_text())
     particle_steps = REVOLUTIONS * dem["steps_per_revolution"] * dem["particle_count"]
     serial = pd.read_csv(HERE / "dem_threads.csv")
+    run_steps = dem["total_steps"] * dem["particle_count"]
     rates = {"serial, benchmarks/dem_threads.csv (median)":
              float(serial[serial["threads"] == 1]["particle_steps_per_s"].median()),
-             "this AG-mill DEM run, wall (dem_summary.json)": dem["particle_steps_per_s"]}
+             "this AG-mill DEM run, per CPU s (Snakemake benchmark cpu_time)": run_steps / dem_cpu_s(dem_file),
+             "this AG-mill DEM run, wall (dem_summary.json; the load it met)": dem["particle_steps_per_s"]}
     timing = pd.read_csv(HERE / "mill_timing.csv")
     exact = timing[(timing["mode"] == "exact") & (timing["M"] == 100)].iloc[0]
     pareto = pd.read_csv(HERE / "mill_pareto.csv")
