@@ -71,7 +71,7 @@ def random_graph(rng, n, edge_fraction, volume_decades):
 @pytest.mark.parametrize("grad_scale,c0,D", [(1e9, 1.0, 1e-9), (1e-9, 1.0, 1e6), (1.0, 1e-9, 1e-3),
                                              (1.0, 1e9, 0.0), (1e-12, 1e12, 1e-30)])
 def test_extreme_rates_at_the_critical_step_conserve_and_stay_bounded(name, options, grad_scale, c0, D):
-    """Rates over 40 decades: at Δt = Δt_c of the current state every scheme takes one
+    """Swap rates over 30 decades: at Δt = Δt_c of the current state every scheme takes one
     sub-step, clips nothing, moves whole cells and leaves no non-finite size."""
     rng = np.random.default_rng(3)
     graph = voronoi_lattice(50, 0.1, 0.1, 2)
