@@ -13,6 +13,7 @@ BENCHMARKS = {
     "coarse_grain_ag_mill": "coarse-graining the AG-mill dump (coarse_grain_ag_mill.csv)",
     "coarse_grain_scaling": "coarse-graining cost against particle count (coarse_grain_scaling.csv/png)",
     "kinematics_timing": "kinematics stage time against steps per revolution (kinematics_timing.csv/png)",
+    "validation_dt": "validation lattice: L1 error against Δt (p_max), pair and paper (validation_dt.csv/png)",
     "swap_kernels": "swap kernels on the validation lattice; `pareto TABLE` (swap_kernels.csv, validation_pareto.png)",
     "mill_timing": "AG mill, 13 revolutions, exact and bounded sub-steps (mill_timing.csv/png)",
     "mill_study": "AG-mill studies of issue 6 (mill_study.csv, mill_*.png)",
