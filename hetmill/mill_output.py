@@ -55,6 +55,7 @@ def summary(result: MillResult, wall_s: float | None = None) -> dict:
         "cells": int(final.size), "cells_expected": int(final.shape[0] * c.M),
         "breaks_total": int(h.breaks.sum()), "swaps_total": int(h.swaps.sum()),
         "substeps_max": int(h.max_substeps.max()),
+        "clipped_fraction_max": float(h.clipped_fraction.max()),
         "substeps_mean_active_edge": float(h.mean_substeps[1:].mean()) if result.n_steps else 0.0,
         "cell_substeps_per_step_mean": float(h.cell_substeps[1:].mean()) if result.n_steps else 0.0,
         "cell_substeps_per_s": float(h.cell_substeps.sum() / max(total_wall, 1e-12)),
@@ -219,7 +220,8 @@ def write_history(result: MillResult, out: Path) -> Path:
     path = out / "history.csv"
     n = h.breaks.size
     pd.DataFrame({"step": np.arange(n), "revolution": np.arange(n) / result.steps_per_revolution, "breaks": h.breaks, "swaps": h.swaps,
-                  "max_substeps": h.max_substeps, "mean_substeps": h.mean_substeps, "cell_substeps": h.cell_substeps, "wall_s": h.wall_s}).to_csv(path, index=False)
+                  "max_substeps": h.max_substeps, "mean_substeps": h.mean_substeps, "cell_substeps": h.cell_substeps,
+                  "clipped_fraction": h.clipped_fraction, "wall_s": h.wall_s}).to_csv(path, index=False)
     return path
 
 

@@ -119,6 +119,7 @@ class MillHistory:
     max_substeps: np.ndarray      # (n_steps + 1,) largest per-edge sub-steps of the step
     mean_substeps: np.ndarray     # (n_steps + 1,) mean over the active edges
     cell_substeps: np.ndarray     # (n_steps + 1,) Σ over active edges of sub-steps × M
+    clipped_fraction: np.ndarray  # (n_steps + 1,) cells whose swap probability was clipped at 1
     wall_s: np.ndarray            # (n_steps + 1,) wall time of each step
 
     def arrays(self) -> dict:
@@ -215,7 +216,7 @@ class MillSolver:
         h = MillHistory(output_steps, np.zeros((output_steps.size, N, c.M)), frame_steps,
                         np.zeros((frame_steps.size, N)), np.zeros(frame_steps.size),
                         np.full((n + 1, c.n_tracers), -1, dtype=np.int64), np.zeros(n + 1, dtype=np.int64), np.zeros(n + 1, dtype=np.int64),
-                        np.zeros(n + 1, dtype=np.int64), np.zeros(n + 1), np.zeros(n + 1), np.zeros(n + 1))
+                        np.zeros(n + 1, dtype=np.int64), np.zeros(n + 1), np.zeros(n + 1), np.zeros(n + 1), np.zeros(n + 1))
         self._record(state, h)
         return h
 
@@ -250,6 +251,7 @@ class MillSolver:
             history.max_substeps[n] = report.max_substeps
             history.mean_substeps[n] = report.mean_substeps
             history.cell_substeps[n] = report.mean_substeps * n_active * self.config.M
+            history.clipped_fraction[n] = report.clipped_fraction
         self._record(state, history)
         history.wall_s[n] = time.perf_counter() - began
 

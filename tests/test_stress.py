@@ -311,14 +311,26 @@ def test_pair_scheme_far_above_the_critical_step():
 
 
 def test_mill_with_a_step_above_the_critical_step_substeps(mill_kinematics):
-    """Four steps per revolution (Δt 10× the default): the bounded pair scheme sub-steps,
-    the run conserves every cell."""
+    """Eight steps per revolution (Δt 5× the fixture's): the bounded pair scheme sub-steps,
+    clips nothing, and the run conserves every cell."""
     kin = synthetic_mill_kinematics(steps_per_revolution=8, n_streamlines=3)
     result = run_mill(kin, MillConfig(M=8, crushing=False, exact_substeps=False, revolutions=2,
                                       output_revolutions=(0, 2), n_tracers=2, c0_per_s=0.005), progress=False)
     h = result.history
     assert h.max_substeps.max() > 1
+    assert h.clipped_fraction.max() == 0.0  # recorded every step (history.csv, summary.json)
     np.testing.assert_array_equal(np.sort(h.output_sizes[-1], axis=None), np.sort(h.output_sizes[0], axis=None))
+
+
+@LATE_SUBSTEP_CLIPPING
+def test_paper_scheme_in_the_mill_clips_nothing_at_a_coarse_step():
+    """The same mill with the paper scheme: its history records the clipped fraction of
+    every step (89 % of the cells' decisions in the worst step here)."""
+    kin = synthetic_mill_kinematics(steps_per_revolution=8, n_streamlines=3)
+    result = run_mill(kin, MillConfig(M=8, crushing=False, scheme="paper", revolutions=2, output_revolutions=(0, 2),
+                                      n_tracers=2, c0_per_s=0.005), progress=False)
+    assert result.history.max_substeps.max() > 1
+    assert result.history.clipped_fraction.max() == 0.0
 
 
 # ------------------------------------------------------------ long runs
