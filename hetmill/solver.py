@@ -22,6 +22,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
 from hetmill.kinematics.pipeline import KinematicsResult
 from hetmill.mechanisms.crushing import N_PROPERTIES, CrushingParameters, KineticCrushing
@@ -73,6 +74,10 @@ class MillConfig:
             raise ValueError(f"mill: revolutions must be positive (got {self.revolutions})")
         if not 0 < self.feed_size_min_mm <= self.feed_size_max_mm:
             raise ValueError("mill: need 0 < feed_size_min_mm <= feed_size_max_mm")
+        for key in ("c0_per_s", "mixing_l"):
+            value = getattr(self, key)
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"mill: {key} must be finite and positive (got {value})")
         if not 0 < self.p_max <= 1:
             raise ValueError(f"mill: p_max must lie in (0, 1] (got {self.p_max})")
         CrushingParameters.from_dict(self.crushing_law)  # fail early on a bad key
@@ -114,6 +119,7 @@ class MillHistory:
     max_substeps: np.ndarray      # (n_steps + 1,) largest per-edge sub-steps of the step
     mean_substeps: np.ndarray     # (n_steps + 1,) mean over the active edges
     cell_substeps: np.ndarray     # (n_steps + 1,) Σ over active edges of sub-steps × M
+    clipped_fraction: np.ndarray  # (n_steps + 1,) cells whose swap probability was clipped at 1
     wall_s: np.ndarray            # (n_steps + 1,) wall time of each step
 
     def arrays(self) -> dict:
@@ -132,6 +138,17 @@ class MillResult:
     history: MillHistory
     n_steps: int
     steps_per_revolution: float
+
+
+@njit(cache=True)
+def _tracer_slots(tracer_row, n_tracers):
+    """Slot of every tracer id (one scan; np.nonzero built index arrays of the whole state)."""
+    slots = np.full(n_tracers, -1, dtype=np.int64)
+    for i in range(tracer_row.shape[0]):
+        for z in range(tracer_row.shape[1]):
+            if tracer_row[i, z] >= 0:
+                slots[int(tracer_row[i, z])] = i
+    return slots
 
 
 def _check_fields(kin: KinematicsResult, config: MillConfig):
@@ -199,7 +216,7 @@ class MillSolver:
         h = MillHistory(output_steps, np.zeros((output_steps.size, N, c.M)), frame_steps,
                         np.zeros((frame_steps.size, N)), np.zeros(frame_steps.size),
                         np.full((n + 1, c.n_tracers), -1, dtype=np.int64), np.zeros(n + 1, dtype=np.int64), np.zeros(n + 1, dtype=np.int64),
-                        np.zeros(n + 1, dtype=np.int64), np.zeros(n + 1), np.zeros(n + 1), np.zeros(n + 1))
+                        np.zeros(n + 1, dtype=np.int64), np.zeros(n + 1), np.zeros(n + 1), np.zeros(n + 1), np.zeros(n + 1))
         self._record(state, h)
         return h
 
@@ -234,15 +251,14 @@ class MillSolver:
             history.max_substeps[n] = report.max_substeps
             history.mean_substeps[n] = report.mean_substeps
             history.cell_substeps[n] = report.mean_substeps * n_active * self.config.M
+            history.clipped_fraction[n] = report.clipped_fraction
         self._record(state, history)
         history.wall_s[n] = time.perf_counter() - began
 
     def _record(self, state: MillState, h: MillHistory) -> None:
         n = state.step
         if self.config.n_tracers:
-            slot, z = np.nonzero(state.carried[TRACER_ROW] >= 0)
-            ids = state.carried[TRACER_ROW, slot, z].astype(np.int64)
-            h.tracer_point[n, ids] = state.point_of_slot()[slot]
+            h.tracer_point[n] = state.point_of_slot()[_tracer_slots(state.carried[TRACER_ROW], self.config.n_tracers)]
         hit = np.flatnonzero(h.output_steps == n)
         if hit.size:
             h.output_sizes[hit[0]] = state.at_points(state.sizes)
