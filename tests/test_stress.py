@@ -94,10 +94,6 @@ def test_extreme_rates_at_the_critical_step_conserve_and_stay_bounded(name, opti
     np.testing.assert_array_equal(carried[0], 2.0 * sizes)
 
 
-@pytest.mark.xfail(strict=True, reason="swaps.py (the lead's): the paper scheme's late local sub-steps keep "
-                   "the point's n_i from the cells at the start of the step; a cell that arrives from a "
-                   "neighbour during them can have Σ_k P_k > 1 and is clipped (reported in clipped_fraction) "
-                   "although the local mode promises P ≤ p_max; reported to the lead")
 def test_paper_local_substeps_never_clip_above_the_critical_step():
     rng = np.random.default_rng(3)
     graph = voronoi_lattice(50, 0.1, 0.1, 2)
@@ -139,9 +135,6 @@ def _run_with_timeout(code: str, timeout_s: float):
     return True, done.stdout + done.stderr
 
 
-@pytest.mark.xfail(strict=True, reason="swaps.py (the lead's): the bounded pair scheme and the paper scheme "
-                   "sub-step ceil(rate·Δt/p_max) times with no cap, so Δt = 10¹² Δt_c loops ~10¹² times "
-                   "instead of refusing; reported to the lead with this reproduction")
 def test_a_step_far_above_the_critical_step_is_refused_not_looped():
     finished, output = _run_with_timeout("""
         import numpy as np
@@ -160,9 +153,6 @@ def test_a_step_far_above_the_critical_step_is_refused_not_looped():
     assert finished and "refused: pair" in output and "refused: paper" in output, output
 
 
-@pytest.mark.xfail(strict=True, reason="swaps.py (the lead's): PaperScheme inverts the least-squares moment "
-                   "of a point without neighbours (the singular-moment guard scales with the largest moment, "
-                   "zero there): numpy LinAlgError instead of a named error or a zero gradient")
 def test_a_point_without_neighbours_does_not_crash_the_paper_scheme():
     graph = CellGraph(np.ones(3), np.array([[0.0, 0.0], [1.0, 0.0], [5.0, 5.0]]), np.array([[0, 1]]), np.ones(1),
                       np.array([[1.0, 0.0]]))
@@ -172,14 +162,7 @@ def test_a_point_without_neighbours_does_not_crash_the_paper_scheme():
 # ------------------------------------------------------------ volumes, M, charges
 
 
-LATE_SUBSTEP_CLIPPING = pytest.mark.xfail(strict=True, reason=(
-    "swaps.py (the lead's): the paper scheme's late local sub-steps keep the point's n_i from the cells at "
-    "the start of the step; a cell arriving from a neighbour during them can have Σ_k P_k > 1 and is clipped "
-    "(reported in clipped_fraction: 13 % of the cells here) although the local mode promises P ≤ p_max; "
-    "reported to the lead"))
-
-
-@pytest.mark.parametrize("name,options", [*SCHEMES[:2], pytest.param(*SCHEMES[2], marks=LATE_SUBSTEP_CLIPPING)],
+@pytest.mark.parametrize("name,options", SCHEMES,
                          ids=SCHEME_IDS)
 def test_cells_of_very_different_volumes(name, options):
     """Volumes over six decades: Δt from the median rate makes the small cells sub-step
@@ -322,10 +305,10 @@ def test_mill_with_a_step_above_the_critical_step_substeps(mill_kinematics):
     np.testing.assert_array_equal(np.sort(h.output_sizes[-1], axis=None), np.sort(h.output_sizes[0], axis=None))
 
 
-@LATE_SUBSTEP_CLIPPING
 def test_paper_scheme_in_the_mill_clips_nothing_at_a_coarse_step():
-    """The same mill with the paper scheme: its history records the clipped fraction of
-    every step (89 % of the cells' decisions in the worst step here)."""
+    """The same mill with the paper scheme at a coarse step: local sub-steps (split further
+    for cells that arrive during them) keep every probability ≤ p_max, so the history's
+    clipped fraction stays 0 (it was 89 % of the decisions in the worst step before)."""
     kin = synthetic_mill_kinematics(steps_per_revolution=8, n_streamlines=3)
     result = run_mill(kin, MillConfig(M=8, crushing=False, scheme="paper", revolutions=2, output_revolutions=(0, 2),
                                       n_tracers=2, c0_per_s=0.005), progress=False)
@@ -473,8 +456,7 @@ def test_swaps_conserve_on_random_graphs_of_unequal_volumes(n, M, seed, edge_fra
                                                              dt_factor):
     """Any graph (not planar, volumes over up to six decades), any M, either scheme and
     mode, Δt up to 20 Δt_c: each size keeps its number of cells and every carried array
-    travels with its cell; nothing is clipped (the paper scheme: up to Δt_c, see
-    LATE_SUBSTEP_CLIPPING)."""
+    travels with its cell; nothing is clipped (the paper scheme: up to Δt_c)."""
     rng = np.random.default_rng(seed)
     graph = random_graph(rng, n, edge_fraction, volume_decades)
     name, options = SCHEMES[which]

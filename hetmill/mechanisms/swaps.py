@@ -270,8 +270,8 @@ class PairScheme:
         if not inputs.active or self.graph.n_edges == 0:
             return StepReport()
         seg, mix, bound = self.edge_rates(sizes, inputs, slot_of_point)
-        worst = float(np.max(bound, initial=0.0)) * dt / self.p_max
-        _check_substeps(worst, dt, "pair")
+        if not self.exact_substeps:  # exact: one draw per pair whatever Δt
+            _check_substeps(float(np.max(bound, initial=0.0)) * dt / self.p_max, dt, "pair")
         substeps = np.maximum(1, np.ceil(bound * dt / self.p_max)).astype(np.int64)
         # exact: one draw per pair; substeps still reports what the bounded mode would take
         taken = np.ones_like(substeps) if self.exact_substeps else substeps
