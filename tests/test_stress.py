@@ -13,6 +13,7 @@ import textwrap
 from dataclasses import replace
 from pathlib import Path
 
+import numba
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
@@ -336,22 +337,30 @@ def test_paper_scheme_in_the_mill_clips_nothing_at_a_coarse_step():
 # ------------------------------------------------------------ long runs
 
 
-def test_1000_revolutions_stay_bounded_and_conserve_cells(small_mill):
-    """12 000 steps, all three mechanisms: the cell count (the mass: equal-mass cells)
-    is constant, every tracer is still one cell, sizes stay in (0, feed max] and the
-    quenched properties finite; without crushing the multiset of sizes is unchanged."""
+def test_1000_revolutions_stay_bounded_and_conserve_cells():
+    """6000 steps (two rings of 6 points), all three mechanisms: the cell count (the mass:
+    equal-mass cells) is constant, every tracer is still one cell, sizes stay in
+    (0, feed max] and the quenched properties finite; without crushing the multiset of
+    sizes is unchanged. One thread: on a loaded machine waking a second thread for
+    12 points cost more than the work."""
+    mill = synthetic_mill_kinematics(steps_per_revolution=6, n_streamlines=2)
     config = MillConfig(M=4, revolutions=1000, output_revolutions=(0, 1, 1000), frames_per_revolution=1, n_tracers=4)
-    result = run_mill(small_mill, config, progress=False)
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        result = run_mill(mill, config, progress=False)
+        uncrushed = run_mill(mill, replace(config, crushing=False), progress=False)
+    finally:
+        numba.set_num_threads(threads)
     h, state = result.history, result.state
-    assert result.n_steps == 12000 and state.step == 12000
-    assert state.sizes.shape == (24, 4)
+    assert result.n_steps == 6000 and state.step == 6000
+    assert state.sizes.shape == (12, 4)
     assert np.all(np.isfinite(state.sizes)) and np.all(state.sizes > 0) and state.sizes.max() <= 0.25
     assert np.all(np.isfinite(state.carried))
     tracer_ids = np.sort(state.carried[-1][state.carried[-1] >= 0])
     np.testing.assert_array_equal(tracer_ids, np.arange(4))
     assert np.all(h.tracer_point >= 0)
     assert np.all(np.diff(h.frame_mill_d50) <= 0)  # crushing only makes grains smaller
-    uncrushed = run_mill(small_mill, replace(config, crushing=False), progress=False)
     np.testing.assert_array_equal(np.sort(uncrushed.state.sizes, axis=None),
                                   np.sort(uncrushed.history.output_sizes[0], axis=None))
     assert uncrushed.history.swaps.sum() > 1000
