@@ -1,13 +1,17 @@
 # Default scenes. Every key is checked against workflow/schemas/config.schema.yaml.
 results_dir: results
 
+# Validation lattices (SPEC section 3): groups of cases, each the product of its lists.
+# `default` is built by `snakemake`; `paper` adds its cases for `snakemake paper`.
+# The slow mixing cases (M = 1 and M >= 100, the Voronoi lattice with the paper
+# scheme: minutes to an hour each, benchmarks/validation_errors.csv) are paper cases.
 validation:
-  mechanisms: [segregation, mixing]
-  lattices: [structured, unstructured]
-  schemes: [pair, paper]
-  M: [1, 10, 100]
-  paper_M: [1000]
-  seeds: [1]
+  default:
+    - {mechanisms: [segregation], lattices: [structured, unstructured], schemes: [pair, paper], M: [1, 10, 100], seeds: [1]}
+    - {mechanisms: [mixing], lattices: [structured], schemes: [pair, paper], M: [10], seeds: [1]}
+    - {mechanisms: [mixing], lattices: [unstructured], schemes: [pair], M: [10], seeds: [1]}
+  paper:
+    - {mechanisms: [segregation, mixing], lattices: [structured, unstructured], schemes: [pair, paper], M: [1, 10, 100, 1000], seeds: [1]}
 
 # DEM scenes (LIGGGHTS). Keys are SI unless they name a unit. Each mill's run folder is
 # results/dem/<mill>-<params_hash of its parameters>, so solver changes re-use it.

@@ -41,12 +41,17 @@ def _mill(args) -> int:
     from hetmill.kinematics.pipeline import KinematicsResult
     from hetmill.mill_output import write_outputs
     from hetmill.provenance import write_run_json
-    from hetmill.solver import load_run_config, run_mill
+    from hetmill.solver import load_run_config, run_params_from_json, run_mill
 
-    config, kinematics_path = load_run_config(args.config, args.run_name)
+    if (args.config is None) == (args.params_json is None):
+        raise ValueError("give either a config file or --params-json (not both)")
+    if args.params_json is not None:
+        config, kinematics_path = run_params_from_json(args.params_json)
+    else:
+        config, kinematics_path = load_run_config(args.config, args.run_name)
     kinematics_path = args.kinematics or kinematics_path
     if kinematics_path is None:
-        raise ValueError(f"{args.config}: no kinematics file (give `kinematics:` or --kinematics)")
+        raise ValueError(f"{args.config or '--params-json'}: no kinematics file (give `kinematics:` or --kinematics)")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     kin = KinematicsResult.load(kinematics_path)
@@ -89,7 +94,10 @@ def build_parser() -> argparse.ArgumentParser:
     summary.add_argument("--plot", required=True)
     summary.set_defaults(run=_validation_summary)
     mill = verbs.add_parser("mill", help="crushing + segregation + mixing along the streamlines of a mill (SPEC §4)")
-    mill.add_argument("config", help="YAML: mill_solver defaults and runs (the pipeline config), or one flat run")
+    mill.add_argument("config", nargs="?",
+                      help="YAML: mill_solver defaults and runs (the pipeline config), or one flat run")
+    mill.add_argument("--params-json", help="the run's resolved parameters as one JSON object, instead of a "
+                                            "config file (what workflow/rules/mill.smk passes)")
     mill.add_argument("--run", dest="run_name", help="name under `runs:` (needed when the file has several)")
     mill.add_argument("--kinematics", help="kinematics.npz (overrides the file's `kinematics:`)")
     mill.add_argument("--out", required=True, help="output folder (a checkpoint there is resumed)")

@@ -318,6 +318,24 @@ def resolve_run(config: dict, run: str | None) -> tuple[dict, str | None]:
     return values, values.pop("kinematics", None)
 
 
+def run_params_from_json(text: str) -> tuple[MillConfig, str | None]:
+    """MillConfig of one resolved run given as a JSON object (the Snakemake rule passes
+    the values its DAG was keyed on, `--config` overrides included)."""
+    import json
+
+    try:
+        values = json.loads(text)
+    except json.JSONDecodeError as error:
+        raise ValueError(f"--params-json is not JSON: {error}") from None
+    if not isinstance(values, dict):
+        raise ValueError("--params-json must be a JSON object of mill_solver keys")
+    kinematics = values.pop("kinematics", None)
+    try:
+        return MillConfig.from_dict(values), kinematics
+    except TypeError as error:
+        raise ValueError(f"--params-json: {error}") from None
+
+
 def load_run_config(path, run: str | None = None) -> tuple[MillConfig, str | None]:
     import yaml
 

@@ -59,7 +59,7 @@ def test_rule_builds_fields_and_is_reused_when_other_sections_change(tmp_path):
     assert (folder / "fields.vti").exists() and (folder / "kinetic_pressure.png").exists()
     assert (results / "logs" / "fields" / f"{folder.name}.log").exists()
     # a solver-side change (another section) leaves the fields up to date
-    config["validation"]["M"] = [1, 10]
+    config["validation"]["default"][0]["M"] = [1, 10]
     configfile.write_text(yaml.safe_dump(config))
     assert "Nothing to be done" in snakemake(results, configfile, str(folder / "fields.npz"), "-n")
     # a coarse-graining change is a new folder

@@ -2,14 +2,16 @@
 # kinematics (hetmill.solver, docs/mill.md). One folder per run,
 # <results>/mill/<run>-<params_hash(resolved run config, kinematics folder)>, so the
 # DEM, fields and kinematics are re-used when only a solver parameter changes.
-# The rule passes the config file snakemake was started with to the CLI, which
-# resolves the run from it as the DAG did (a `--config` override is not seen there).
+# The rule passes the run's resolved parameters (the values the folder hash is made
+# of, `--config` overrides included) to the CLI as JSON, so the solver runs exactly
+# what the DAG was keyed on.
+import json
+
 from hetmill.solver import MillConfig, resolve_run
 
 MILL_RUNS = config.get("runs", {})
 MILL_OUTPUTS = ["summary.json", "psd.csv", "psd_cdf.png", "d50_field.vtp", "d50_field.png", "tracers.csv",
                 "tracers.png", "history.csv", "d50.gif", "run.json"]
-MILL_CONFIG_FILE = workflow.configfiles[-1] if workflow.configfiles else "config/config.yaml"
 
 
 def mill_run_config(run):
@@ -34,6 +36,15 @@ def mill_folder(run):
     return f"{RESULTS}/mill/{run}-{params_hash(params)}"
 
 
+def mill_run_json(wildcards):
+    """The run's resolved parameters, for the CLI; a folder whose hash is not the
+    config's would hold another run's results, so it is refused."""
+    expected = Path(mill_folder(wildcards.run)).name
+    if f"{wildcards.run}-{wildcards.mhash}" != expected:
+        raise ValueError(f"mill folder {wildcards.run}-{wildcards.mhash} does not match the config ({expected})")
+    return json.dumps(mill_run_config(wildcards.run), sort_keys=True)
+
+
 for _run in MILL_RUNS:
     mill_run_config(_run)  # fail at DAG build, naming the run
 
@@ -47,7 +58,7 @@ rule mill_run:
         run="|".join(MILL_RUNS) or "no_mill_run",
         mhash=r"[0-9a-f]{8}",
     params:
-        config_file=MILL_CONFIG_FILE,
+        run_json=mill_run_json,
         out=lambda wildcards, output: Path(output[0]).parent,
     log:
         f"{RESULTS}/logs/mill/{{run}}-{{mhash}}.log",
@@ -58,7 +69,7 @@ rule mill_run:
         mem_mb=6000,
         runtime=60,
     shell:
-        "NUMBA_NUM_THREADS={threads} {PYTHON} -m hetmill mill {params.config_file} --run {wildcards.run} "
+        "NUMBA_NUM_THREADS={threads} {PYTHON} -m hetmill mill --params-json {params.run_json:q} "
         "--kinematics {input.kinematics} --out {params.out} --quiet > {log} 2>&1"
 
 

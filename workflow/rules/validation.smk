@@ -1,13 +1,24 @@
 # Validation lattices of SPEC §3 (no DEM, no streamlines): bidisperse
 # segregation and mixing on the structured and unstructured lattices.
+# config validation.default / validation.paper are lists of case groups; each
+# group is the product of its lists (mechanisms x lattices x schemes x M x seeds).
 VALIDATION = config["validation"]
 VALIDATION_DIR = f"{RESULTS}/validation"
 
 
-def validation_runs(Ms):
-    return expand(f"{VALIDATION_DIR}/{{mechanism}}-{{lattice}}-{{scheme}}-M{{M}}-seed{{seed}}/error.csv",
-                  mechanism=VALIDATION["mechanisms"], lattice=VALIDATION["lattices"],
-                  scheme=VALIDATION["schemes"], M=Ms, seed=VALIDATION["seeds"])
+def validation_runs(groups):
+    """error.csv of every case of the groups, each case once, in a stable order."""
+    runs = []
+    for group in groups:
+        runs += expand(f"{VALIDATION_DIR}/{{mechanism}}-{{lattice}}-{{scheme}}-M{{M}}-seed{{seed}}/error.csv",
+                       mechanism=group["mechanisms"], lattice=group["lattices"], scheme=group["schemes"],
+                       M=group["M"], seed=group["seeds"])
+    return list(dict.fromkeys(runs))
+
+
+def validation_groups(name):
+    """Case groups of the summary `name`: default, or default + paper."""
+    return VALIDATION["default"] + (VALIDATION.get("paper", []) if name == "paper" else [])
 
 
 rule validation_run:
@@ -39,7 +50,7 @@ rule validation_run:
 
 rule validation_summary:
     input:
-        lambda wc: validation_runs(VALIDATION["M"] + (VALIDATION.get("paper_M", []) if wc.name == "paper" else [])),
+        lambda wc: validation_runs(validation_groups(wc.name)),
     output:
         table=f"{VALIDATION_DIR}/{{name}}_errors.csv",
         plot=f"{VALIDATION_DIR}/{{name}}_error_vs_M.png",

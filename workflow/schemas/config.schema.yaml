@@ -11,27 +11,15 @@ properties:
     type: object
     additionalProperties: false
     properties:
-      mechanisms:
+      default:
+        description: case groups built by `snakemake`; each group is the product of its lists
         type: array
-        items: {enum: [segregation, mixing]}
-      lattices:
+        items: {$ref: "#/$defs/validation_group"}
+      paper:
+        description: case groups added by `snakemake paper` (the slow ones)
         type: array
-        items: {enum: [structured, unstructured]}
-      schemes:
-        type: array
-        items: {enum: [paper, pair]}
-      M:
-        description: cells per point of the default runs
-        type: array
-        items: {type: integer, minimum: 1}
-      paper_M:
-        description: further M of the `paper` target (the slow M = 1000 runs)
-        type: array
-        items: {type: integer, minimum: 1}
-      seeds:
-        type: array
-        items: {type: integer, minimum: 0}
-    required: [mechanisms, lattices, schemes, M, seeds]
+        items: {$ref: "#/$defs/validation_group"}
+    required: [default]
   dem:
     description: how the LIGGGHTS DEM runs (not part of the run-folder hash)
     type: object
@@ -204,3 +192,30 @@ properties:
       properties:
         source: {type: string, description: "a mill under `mills:` (DEM -> fields -> kinematics)"}
         target: {enum: [final, paper], description: "final: built by `snakemake`; paper: by `snakemake paper`"}
+$defs:
+  validation_group:
+    type: object
+    additionalProperties: false
+    properties:
+      mechanisms:
+        type: array
+        minItems: 1
+        items: {enum: [segregation, mixing]}
+      lattices:
+        type: array
+        minItems: 1
+        items: {enum: [structured, unstructured]}
+      schemes:
+        type: array
+        minItems: 1
+        items: {enum: [paper, pair]}
+      M:
+        description: cells per point
+        type: array
+        minItems: 1
+        items: {type: integer, minimum: 1}
+      seeds:
+        type: array
+        minItems: 1
+        items: {type: integer, minimum: 0}
+    required: [mechanisms, lattices, schemes, M, seeds]
