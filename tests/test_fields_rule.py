@@ -53,7 +53,7 @@ def test_rule_builds_fields_and_is_reused_when_other_sections_change(tmp_path):
     results = tmp_path / "results"
     fake_dem_run(results / "dem" / "demo_mill-0123abcd")
     folder = results / "fields" / f"demo_mill-0123abcd-{params_hash(config['coarse_grain'])}"
-    snakemake(results, configfile, str(folder / "fields.npz"))
+    snakemake(results, configfile, str(folder))
     fields = load_fields(folder / "fields.npz")
     assert fields.n_frames == 3 and fields.omega == 4.0
     assert (folder / "fields.vti").exists() and (folder / "kinetic_pressure.png").exists()
@@ -61,11 +61,11 @@ def test_rule_builds_fields_and_is_reused_when_other_sections_change(tmp_path):
     # a solver-side change (another section) leaves the fields up to date
     config["validation"]["default"][0]["M"] = [1, 10]
     configfile.write_text(yaml.safe_dump(config))
-    assert "Nothing to be done" in snakemake(results, configfile, str(folder / "fields.npz"), "-n")
+    assert "Nothing to be done" in snakemake(results, configfile, str(folder), "-n")
     # a coarse-graining change is a new folder
     config["coarse_grain"]["kernel_width_diameters"] = 1.5
     configfile.write_text(yaml.safe_dump(config))
     other = results / "fields" / f"demo_mill-0123abcd-{params_hash(config['coarse_grain'])}"
     assert other != folder
-    snakemake(results, configfile, str(other / "fields.npz"))
+    snakemake(results, configfile, str(other))
     assert load_fields(other / "fields.npz").kernel_width == pytest.approx(1.5 * 0.02)

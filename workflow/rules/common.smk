@@ -14,5 +14,20 @@ validate(config, str(REPO / "workflow" / "schemas" / "config.schema.yaml"))
 # same one so a job sees exactly what the DAG was built with.
 PYTHON = sys.executable
 RESULTS = config.get("results_dir", "results")
+# Between-workflow cache (`snakemake --cache` with SNAKEMAKE_OUTPUT_CACHE set): the DEM,
+# coarse-graining and streamline rules are eligible ("omit-software": there is no conda
+# env or container to hash). Snakemake refuses a cached rule that has a benchmark file (a
+# cache hit has no time to record), so under --cache those rules drop theirs; without
+# --cache they are not marked and keep it.
+CACHE_MODE = "omit-software" if workflow.enable_cache else False
+
+
+def drop_benchmark_if_cached(rule_name):
+    """Call after a rule with `cache: CACHE_MODE`: under --cache, back to no benchmark
+    (the state of a rule defined without the directive)."""
+    if workflow.enable_cache:
+        workflow.get_rule(rule_name)._benchmark = None
+
+
 FINAL_TARGETS = []  # `snakemake` (rule all)
 PAPER_TARGETS = []  # `snakemake paper`: adds the M = 1000 runs and the paper's sweeps

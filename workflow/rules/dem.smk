@@ -1,8 +1,9 @@
 # DEM stage: one LIGGGHTS run folder per mill, results/dem/<mill>-<params_hash of that mill's
 # DEM parameters>, so a change anywhere downstream re-uses it. Parameters are validated
 # (liggghts_inputs.parameters) when the DAG is built, before any job runs.
-# No `cache:` directive: Snakemake's between-workflow cache takes one output file or a
-# multiext() without folders, and a run is the summary plus dump/particles.dump.
+# The folder is the rule's one output (a directory: Snakemake's between-workflow cache
+# takes a single output, and the snapshot reads the LIGGGHTS log as well as the dump);
+# prepare, run and snapshot are one job.
 import json
 
 from liggghts_inputs.parameters import MillParameters
@@ -26,67 +27,30 @@ wildcard_constraints:
     dem_run="|".join(DEM_RUNS) or "no-mills",
 
 
-rule dem_prepare:
+rule dem_run:
     output:
-        input_file=f"{RESULTS}/dem/{{dem_run}}/in.mill",
-        shell_stl=f"{RESULTS}/dem/{{dem_run}}/shell.stl",
-        run_json=f"{RESULTS}/dem/{{dem_run}}/run.json",
+        report(directory(f"{RESULTS}/dem/{{dem_run}}"), patterns=["{name}.png"],
+               caption="../report/dem.rst", category="DEM", subcategory="{dem_run}"),
     params:
         mill=lambda w: DEM_RUNS[w.dem_run],
-        mill_json=lambda w: json.dumps(config["mills"][DEM_RUNS[w.dem_run]]),
-        folder=f"{RESULTS}/dem/{{dem_run}}",
+        mill_json=lambda w: json.dumps(config["mills"][DEM_RUNS[w.dem_run]], sort_keys=True),
+    cache: CACHE_MODE
     log:
-        f"{RESULTS}/logs/dem/{{dem_run}}.prepare.log",
+        f"{RESULTS}/logs/dem/{{dem_run}}.log",
     benchmark:
-        f"{RESULTS}/benchmarks/dem/{{dem_run}}.prepare.tsv"
-    threads: 1
-    resources:
-        mem_mb=500,
-        runtime=5,
-    shell:
-        "{PYTHON} -m liggghts_inputs prepare --mill {params.mill} --params-json {params.mill_json:q} "
-        "{params.folder} > {log} 2>&1"
-
-
-rule dem_run:
-    input:
-        rules.dem_prepare.output,
-    output:
-        summary=f"{RESULTS}/dem/{{dem_run}}/dem_summary.json",
-        dump=f"{RESULTS}/dem/{{dem_run}}/dump/particles.dump",
-    params:
-        folder=f"{RESULTS}/dem/{{dem_run}}",
-    log:
-        f"{RESULTS}/logs/dem/{{dem_run}}.run.log",
-    benchmark:
-        f"{RESULTS}/benchmarks/dem/{{dem_run}}.run.tsv"
+        f"{RESULTS}/benchmarks/dem/{{dem_run}}.tsv"
     threads: DEM.get("threads", 1)
     resources:
         mem_mb=2000,
         runtime=30,
     shell:
-        "{PYTHON} -m liggghts_inputs run {params.folder} --threads {threads} > {log} 2>&1"
+        "({PYTHON} -m liggghts_inputs prepare --mill {params.mill} --params-json {params.mill_json:q} {output} && "
+        "{PYTHON} -m liggghts_inputs run {output} --threads {threads} && "
+        "{PYTHON} -m liggghts_inputs snapshot {output} {output}/snapshot.png --settle-png {output}/settle.png) "
+        "> {log} 2>&1"
 
 
-rule dem_snapshot:
-    input:
-        summary=rules.dem_run.output.summary,
-        dump=rules.dem_run.output.dump,
-    output:
-        f"{RESULTS}/dem/{{dem_run}}/snapshot.png",
-    params:
-        folder=f"{RESULTS}/dem/{{dem_run}}",
-    log:
-        f"{RESULTS}/logs/dem/{{dem_run}}.snapshot.log",
-    benchmark:
-        f"{RESULTS}/benchmarks/dem/{{dem_run}}.snapshot.tsv"
-    threads: 1
-    resources:
-        mem_mb=1000,
-        runtime=5,
-    shell:
-        "{PYTHON} -m liggghts_inputs snapshot {params.folder} {output} > {log} 2>&1"
+drop_benchmark_if_cached("dem_run")
 
 
-FINAL_TARGETS += [f"{dem_folder(mill)}/{name}" for mill in DEM.get("targets", [])
-                  for name in ("dem_summary.json", "snapshot.png")]
+FINAL_TARGETS += [dem_folder(mill) for mill in DEM.get("targets", [])]

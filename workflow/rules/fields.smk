@@ -5,13 +5,11 @@ from hetmill.provenance import params_hash
 
 COARSE_GRAIN = config["coarse_grain"]
 COARSE_GRAIN_HASH = params_hash(COARSE_GRAIN)
-FIELD_MAPS = ["velocity", "fluctuating_velocity", "kinetic_pressure", "diffusivity",
-              "shear_rate", "pressure"]
 
 
 def fields_folder(dem_run):
     """Fields folder of the DEM run folder name `dem_run` = "<mill>-<demhash>" (for downstream
-    rules): <results>/fields/<mill>-<demhash>-<cghash>."""
+    rules): <results>/fields/<mill>-<demhash>-<cghash>, holding fields.npz."""
     return f"{RESULTS}/fields/{dem_run}-{COARSE_GRAIN_HASH}"
 
 
@@ -29,21 +27,18 @@ def coarse_grain_options(wildcards):
 
 rule coarse_grain:
     input:
-        dump=f"{RESULTS}/dem/{{mill}}-{{demhash}}/dump/particles.dump",
-        summary=f"{RESULTS}/dem/{{mill}}-{{demhash}}/dem_summary.json",
+        dem=f"{RESULTS}/dem/{{mill}}-{{demhash}}",
     output:
-        fields=f"{RESULTS}/fields/{{mill}}-{{demhash}}-{{cghash}}/fields.npz",
-        vti=f"{RESULTS}/fields/{{mill}}-{{demhash}}-{{cghash}}/fields.vti",
-        run=f"{RESULTS}/fields/{{mill}}-{{demhash}}-{{cghash}}/run.json",
-        maps=expand(f"{RESULTS}/fields/{{{{mill}}}}-{{{{demhash}}}}-{{{{cghash}}}}/{{name}}.png",
-                    name=FIELD_MAPS),
+        # one folder (fields.npz, fields.vti, run.json, the maps): the cache takes one output
+        report(directory(f"{RESULTS}/fields/{{mill}}-{{demhash}}-{{cghash}}"), patterns=["{name}.png"],
+               caption="../report/fields.rst", category="Fields", subcategory="{mill}-{demhash}-{cghash}"),
     wildcard_constraints:
         mill=r"[A-Za-z0-9_]+",
         demhash=r"[0-9a-f]{8}",
         cghash=COARSE_GRAIN_HASH,
     params:
         options=coarse_grain_options,
-        out=lambda wildcards, output: Path(output.fields).parent,
+    cache: CACHE_MODE
     log:
         f"{RESULTS}/logs/fields/{{mill}}-{{demhash}}-{{cghash}}.log",
     benchmark:
@@ -53,8 +48,11 @@ rule coarse_grain:
         mem_mb=2000,
         runtime=20,
     shell:
-        "NUMBA_NUM_THREADS={threads} {PYTHON} -m coarse_grain {input.dump} --summary {input.summary} "
-        "--out {params.out} {params.options} > {log} 2>&1"
+        "NUMBA_NUM_THREADS={threads} {PYTHON} -m coarse_grain {input.dem}/dump/particles.dump "
+        "--summary {input.dem}/dem_summary.json --out {output} {params.options} > {log} 2>&1"
 
 
-FINAL_TARGETS += [f"{fields_folder(run_folder_name(MILLS[mill]))}/fields.npz" for mill in DEM.get("targets", [])]
+drop_benchmark_if_cached("coarse_grain")
+
+
+FINAL_TARGETS += [fields_folder(run_folder_name(MILLS[mill])) for mill in DEM.get("targets", [])]

@@ -6,8 +6,8 @@ from hetmill.provenance import params_hash
 
 KINEMATICS = config["kinematics"]
 LAB_DRUMS = config.get("lab_drums", {})
-KINEMATICS_OUTPUTS = ["kinematics.npz", "report.json", "streamlines.vtp", "tessellation.vtp",
-                      "streamlines.png", "tessellation.png", "mass_histogram.png", "run.json"]
+# Each kinematics folder holds kinematics.npz, report.json, streamlines.vtp, tessellation.vtp,
+# streamlines.png, tessellation.png, mass_histogram.png and run.json (a drum's also fields.npz).
 
 
 def kinematics_params(overrides=None):
@@ -61,14 +61,14 @@ def _drum_cli(wildcards):
 
 rule kinematics_drum:
     output:
-        expand(f"{RESULTS}/kinematics/{{{{drum}}}}-{{{{khash}}}}/{{name}}", name=KINEMATICS_OUTPUTS),
-        fields=f"{RESULTS}/kinematics/{{drum}}-{{khash}}/fields.npz",
+        # one folder, as kinematics_fields (plus the analytic fields.npz)
+        report(directory(f"{RESULTS}/kinematics/{{drum}}-{{khash}}"), patterns=["{figure}.png"],
+               caption="../report/kinematics.rst", category="Kinematics", subcategory="{drum}-{khash}"),
     wildcard_constraints:
         drum="|".join(LAB_DRUMS) or "no_lab_drum",
         khash=r"[0-9a-f]{8}",
     params:
         options=_drum_cli,
-        out=lambda wildcards, output: Path(output.fields).parent,
     log:
         f"{RESULTS}/logs/kinematics/{{drum}}-{{khash}}.log",
     benchmark:
@@ -78,7 +78,7 @@ rule kinematics_drum:
         mem_mb=2000,
         runtime=10,
     shell:
-        "{PYTHON} -m hetmill.kinematics drum {params.options} --out {params.out} > {log} 2>&1"
+        "{PYTHON} -m hetmill.kinematics drum {params.options} --out {output} > {log} 2>&1"
 
 
 def _fields_cli(wildcards):
@@ -89,15 +89,17 @@ def _fields_cli(wildcards):
 
 rule kinematics_fields:
     input:
-        fields=f"{RESULTS}/fields/{{name}}/fields.npz",
+        fields=f"{RESULTS}/fields/{{name}}",
     output:
-        expand(f"{RESULTS}/kinematics/{{{{name}}}}-{{{{khash}}}}/{{out}}", out=KINEMATICS_OUTPUTS),
+        # one folder: the between-workflow cache takes one output
+        report(directory(f"{RESULTS}/kinematics/{{name}}-{{khash}}"), patterns=["{figure}.png"],
+               caption="../report/kinematics.rst", category="Kinematics", subcategory="{name}-{khash}"),
     wildcard_constraints:
         name=r"[A-Za-z0-9_]+-[0-9a-f]{8}-[0-9a-f]{8}",
         khash=r"[0-9a-f]{8}",
     params:
         options=_fields_cli,
-        out=lambda wildcards, output: Path(output[0]).parent,
+    cache: CACHE_MODE
     log:
         f"{RESULTS}/logs/kinematics/{{name}}-{{khash}}.log",
     benchmark:
@@ -107,11 +109,13 @@ rule kinematics_fields:
         mem_mb=4000,
         runtime=20,
     shell:
-        "{PYTHON} -m hetmill.kinematics {input.fields} {params.options} --out {params.out} > {log} 2>&1"
+        "{PYTHON} -m hetmill.kinematics {input.fields}/fields.npz {params.options} --out {output} > {log} 2>&1"
+
+
+drop_benchmark_if_cached("kinematics_fields")
 
 
 # The lab drums need no DEM: their kinematics are final targets. DEM fields are
 # requested by the downstream rules through kinematics_folder_for_fields().
-FINAL_TARGETS += [f"{kinematics_folder_for_drum(d)}/kinematics.npz" for d in LAB_DRUMS]
-FINAL_TARGETS += [f"{kinematics_folder_for_dem(run_folder_name(MILLS[mill]))}/kinematics.npz"
-                  for mill in DEM.get("targets", [])]
+FINAL_TARGETS += [kinematics_folder_for_drum(d) for d in LAB_DRUMS]
+FINAL_TARGETS += [kinematics_folder_for_dem(run_folder_name(MILLS[mill])) for mill in DEM.get("targets", [])]

@@ -12,6 +12,16 @@ from hetmill.solver import MillConfig, resolve_run
 MILL_RUNS = config.get("runs", {})
 MILL_OUTPUTS = ["summary.json", "psd.csv", "psd_cdf.png", "d50_field.vtp", "d50_field.png", "tracers.csv",
                 "tracers.png", "history.csv", "d50.gif", "run.json"]
+# what `snakemake --report` shows of each run: figures, the PSD table and the run's parameters
+MILL_REPORTED = {"psd_cdf.png", "d50_field.png", "tracers.png", "d50.gif", "psd.csv", "summary.json", "run.json"}
+
+
+def mill_output(name):
+    path = f"{RESULTS}/mill/{{run}}-{{mhash}}/{name}"
+    if name not in MILL_REPORTED:
+        return path
+    return report(path, caption=f"../report/mill_{name.replace('.', '_')}.rst", category="Mill runs",
+                  subcategory="{run}-{mhash}", labels={"run": "{run}", "file": name})
 
 
 def mill_run_config(run):
@@ -51,9 +61,9 @@ for _run in MILL_RUNS:
 
 rule mill_run:
     input:
-        kinematics=lambda wildcards: f"{mill_kinematics_folder(wildcards.run)}/kinematics.npz",
+        kinematics=lambda wildcards: mill_kinematics_folder(wildcards.run),
     output:
-        expand(f"{RESULTS}/mill/{{{{run}}}}-{{{{mhash}}}}/{{name}}", name=MILL_OUTPUTS),
+        [mill_output(name) for name in MILL_OUTPUTS],
     wildcard_constraints:
         run="|".join(MILL_RUNS) or "no_mill_run",
         mhash=r"[0-9a-f]{8}",
@@ -70,7 +80,7 @@ rule mill_run:
         runtime=60,
     shell:
         "NUMBA_NUM_THREADS={threads} {PYTHON} -m hetmill mill --params-json {params.run_json:q} "
-        "--kinematics {input.kinematics} --out {params.out} --quiet > {log} 2>&1"
+        "--kinematics {input.kinematics}/kinematics.npz --out {params.out} --quiet > {log} 2>&1"
 
 
 # The mill runs need the DEM fields (workflow/rules/fields.smk, `fields_folder`): only

@@ -25,7 +25,10 @@ rule validation_run:
     output:
         error=f"{VALIDATION_DIR}/{{mechanism}}-{{lattice}}-{{scheme}}-M{{M}}-seed{{seed}}/error.csv",
         profile=f"{VALIDATION_DIR}/{{mechanism}}-{{lattice}}-{{scheme}}-M{{M}}-seed{{seed}}/profile.csv",
-        plot=f"{VALIDATION_DIR}/{{mechanism}}-{{lattice}}-{{scheme}}-M{{M}}-seed{{seed}}/spatiotemporal.png",
+        plot=report(f"{VALIDATION_DIR}/{{mechanism}}-{{lattice}}-{{scheme}}-M{{M}}-seed{{seed}}/spatiotemporal.png",
+                    caption="../report/validation_case.rst", category="Validation", subcategory="cases",
+                    labels={"mechanism": "{mechanism}", "lattice": "{lattice}", "scheme": "{scheme}",
+                            "M": "{M}", "seed": "{seed}"}),
     wildcard_constraints:
         mechanism="segregation|mixing",
         lattice="structured|unstructured",
@@ -52,8 +55,10 @@ rule validation_summary:
     input:
         lambda wc: validation_runs(validation_groups(wc.name)),
     output:
-        table=f"{VALIDATION_DIR}/{{name}}_errors.csv",
-        plot=f"{VALIDATION_DIR}/{{name}}_error_vs_M.png",
+        table=report(f"{VALIDATION_DIR}/{{name}}_errors.csv", caption="../report/validation_summary.rst",
+                     category="Validation", subcategory="summary", labels={"cases": "{name}", "file": "table"}),
+        plot=report(f"{VALIDATION_DIR}/{{name}}_error_vs_M.png", caption="../report/validation_summary.rst",
+                    category="Validation", subcategory="summary", labels={"cases": "{name}", "file": "figure"}),
     wildcard_constraints:
         name="default|paper",
     threads: 1
