@@ -3,11 +3,31 @@
 import sys
 from pathlib import Path
 
+import yaml
 from snakemake.utils import validate
 
 REPO = Path(workflow.basedir)
 sys.path.insert(0, str(REPO))
 
+
+
+def typed_scalars(node):
+    """Nested `--config` values arrive as strings (snakemake reads them with YAML's
+    BaseLoader): `--config mill_solver="{M: 12}"` gives M = '12'. Read such strings as
+    YAML scalars again (numbers, booleans, null); config files are typed already."""
+    if isinstance(node, dict):
+        return {key: typed_scalars(value) for key, value in node.items()}
+    if isinstance(node, list):
+        return [typed_scalars(value) for value in node]
+    if isinstance(node, str):
+        value = yaml.safe_load(node) if node.strip() else node
+        return value if value is None or isinstance(value, (bool, int, float)) else node
+    return node
+
+
+for _section in list(config):
+    if _section != "results_dir":
+        config[_section] = typed_scalars(config[_section])
 validate(config, str(REPO / "workflow" / "schemas" / "config.schema.yaml"))
 
 # The interpreter running snakemake has the pinned packages; rules call the

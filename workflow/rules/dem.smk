@@ -29,7 +29,7 @@ wildcard_constraints:
 
 rule dem_run:
     output:
-        report(directory(f"{RESULTS}/dem/{{dem_run}}"), patterns=["{name}.png"],
+        report(directory(f"{RESULTS}/dem/{{dem_run}}"), patterns=["{file}.png", "{file}.json"],
                caption="../report/dem.rst", category="DEM", subcategory="{dem_run}"),
     params:
         mill=lambda w: DEM_RUNS[w.dem_run],

@@ -30,8 +30,8 @@ rule coarse_grain:
         dem=f"{RESULTS}/dem/{{mill}}-{{demhash}}",
     output:
         # one folder (fields.npz, fields.vti, run.json, the maps): the cache takes one output
-        report(directory(f"{RESULTS}/fields/{{mill}}-{{demhash}}-{{cghash}}"), patterns=["{name}.png"],
-               caption="../report/fields.rst", category="Fields", subcategory="{mill}-{demhash}-{cghash}"),
+        report(directory(f"{RESULTS}/fields/{{mill}}-{{demhash}}-{{cghash}}"),
+               patterns=["{file}.png", "{file}.json"], caption="../report/fields.rst", category="Fields", subcategory="{mill}-{demhash}-{cghash}"),
     wildcard_constraints:
         mill=r"[A-Za-z0-9_]+",
         demhash=r"[0-9a-f]{8}",

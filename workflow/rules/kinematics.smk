@@ -62,7 +62,7 @@ def _drum_cli(wildcards):
 rule kinematics_drum:
     output:
         # one folder, as kinematics_fields (plus the analytic fields.npz)
-        report(directory(f"{RESULTS}/kinematics/{{drum}}-{{khash}}"), patterns=["{figure}.png"],
+        report(directory(f"{RESULTS}/kinematics/{{drum}}-{{khash}}"), patterns=["{file}.png", "{file}.json"],
                caption="../report/kinematics.rst", category="Kinematics", subcategory="{drum}-{khash}"),
     wildcard_constraints:
         drum="|".join(LAB_DRUMS) or "no_lab_drum",
@@ -92,7 +92,7 @@ rule kinematics_fields:
         fields=f"{RESULTS}/fields/{{name}}",
     output:
         # one folder: the between-workflow cache takes one output
-        report(directory(f"{RESULTS}/kinematics/{{name}}-{{khash}}"), patterns=["{figure}.png"],
+        report(directory(f"{RESULTS}/kinematics/{{name}}-{{khash}}"), patterns=["{file}.png", "{file}.json"],
                caption="../report/kinematics.rst", category="Kinematics", subcategory="{name}-{khash}"),
     wildcard_constraints:
         name=r"[A-Za-z0-9_]+-[0-9a-f]{8}-[0-9a-f]{8}",
