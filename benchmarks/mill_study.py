@@ -25,7 +25,8 @@ import pandas as pd  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
-from hetmill.kinematics import GridFields, KinematicsResult, run_kinematics  # noqa: E402
+from coarse_grain import load_fields  # noqa: E402
+from hetmill.kinematics import KinematicsResult, run_kinematics  # noqa: E402
 from hetmill.mill_output import SIZE_GRID_M, summary  # noqa: E402
 from hetmill.screening import cdf  # noqa: E402
 from hetmill.solver import MillConfig, run_mill  # noqa: E402
@@ -104,7 +105,7 @@ def study_timestep(kin):
 
 
 def study_rounding(fields_npz, n_streamlines=20, M=100):
-    fields = GridFields.from_npz(fields_npz)
+    fields = load_fields(fields_npz)
     for steps in (180, 200, 220):
         kin = run_kinematics(fields, n_streamlines, steps)
         for label, (c, s, m) in (("crush", MECHANISMS["crush"]), ("crush+seg", MECHANISMS["crush+seg"])):

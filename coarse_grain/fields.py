@@ -38,7 +38,7 @@ from __future__ import annotations
 import itertools
 import logging
 import tempfile
-from dataclasses import dataclass, fields as dataclass_fields
+from dataclasses import dataclass, field, fields as dataclass_fields
 from pathlib import Path
 from typing import Iterable
 
@@ -109,9 +109,26 @@ class CoarseGrainParams:
             raise ValueError(f"mask_solid_fraction must be in [0, 1), got {self.mask_solid_fraction}")
 
 
-@dataclass
+#: The arrays (ny, nx) and scalars every fields file has: what the kinematics stage reads
+#: (docs/coarse_grain.md). The analytic drum field (hetmill.kinematics.drum) has them too.
+GRID_ARRAYS = (
+    "rho_b", "solid_fraction", "velocity_x", "velocity_y", "fluctuating_velocity",
+    "kinetic_pressure", "contact_pressure", "pressure", "shear_rate", "inertial_number",
+    "grad_pk_x", "grad_pk_y",
+)
+SCALARS = ("rho_m", "mean_diameter", "mill_radius", "omega", "slab_thickness", "charge_mass")
+CONTRACT_KEYS = ("x", "y", *GRID_ARRAYS, "mask", *SCALARS)
+
+
+@dataclass(frozen=True)
 class Fields:
-    """The fields file: arrays (ny, nx) on cell centres x (nx,), y (ny,); SI (see UNITS)."""
+    """Time-averaged fields of one mill cross-section: arrays (ny, nx) on cell centres
+    x (nx,), y (ny,) of a uniform grid; SI (see UNITS). Made by coarse-graining a DEM
+    (coarse_grain()) or analytically (hetmill.kinematics.drum); checked on creation.
+
+    omega is the shell's angular speed in rad/s, positive counter-clockwise seen from
+    +z; charge_mass is the particle mass (kg) of a slab of thickness slab_thickness (m).
+    """
 
     x: np.ndarray
     y: np.ndarray
@@ -134,8 +151,8 @@ class Fields:
     omega: float
     slab_thickness: float
     charge_mass: float
-    kernel_width: float
-    # Beyond the downstream contract (optional when loading):
+    # Beyond the contract (None when not made by coarse-graining, or not in the file):
+    kernel_width: float | None = None
     kinetic_stress_xx: np.ndarray | None = None
     kinetic_stress_yy: np.ndarray | None = None
     kinetic_stress_xy: np.ndarray | None = None
@@ -150,38 +167,80 @@ class Fields:
     n_frames: int | None = None
     first_timestep: int | None = None
     last_timestep: int | None = None
+    # where the fields came from, for error messages (not saved)
+    source: str = field(default="memory", compare=False)
+
+    def __post_init__(self):
+        set_ = lambda name, value: object.__setattr__(self, name, value)  # noqa: E731 (frozen)
+        for axis in ("x", "y"):
+            a = np.ascontiguousarray(getattr(self, axis), dtype=np.float64)
+            if a.ndim != 1 or a.size < 3:
+                raise ValueError(f"{self.source}: '{axis}' must be 1-D with at least 3 cell centres")
+            step = np.diff(a)
+            if np.any(step <= 0) or np.ptp(step) > 1e-6 * step.mean():
+                raise ValueError(f"{self.source}: '{axis}' must be increasing with a uniform spacing")
+            set_(axis, a)
+        shape = (self.y.size, self.x.size)
+        for name in self.names("grid"):
+            if name == "mask":
+                continue
+            a = np.ascontiguousarray(getattr(self, name), dtype=np.float64)
+            if a.shape != shape:
+                raise ValueError(f"{self.source}: '{name}' has shape {a.shape}, expected (ny, nx) = {shape}")
+            set_(name, a)
+        mask = np.ascontiguousarray(self.mask, dtype=bool)
+        if mask.shape != shape:
+            raise ValueError(f"{self.source}: 'mask' has shape {mask.shape}, expected (ny, nx) = {shape}")
+        if not mask.any():
+            raise ValueError(f"{self.source}: 'mask' is empty: no charge on the grid")
+        set_("mask", mask)
+        for name in ("rho_b", "velocity_x", "velocity_y"):
+            if not np.all(np.isfinite(getattr(self, name)[mask])):
+                raise ValueError(f"{self.source}: '{name}' is not finite inside the mask")
+        for name in SCALARS:
+            value = float(getattr(self, name))
+            if not np.isfinite(value):
+                raise ValueError(f"{self.source}: scalar '{name}' is not finite")
+            set_(name, value)
+        for name in ("rho_m", "mean_diameter", "mill_radius", "slab_thickness", "charge_mass"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"{self.source}: scalar '{name}' must be positive")
+
+    @property
+    def spacing(self) -> tuple[float, float]:
+        """Cell sizes (hx, hy) in m."""
+        return float(self.x[1] - self.x[0]), float(self.y[1] - self.y[0])
 
     @property
     def grid_spacing(self) -> float:
-        return float(self.x[1] - self.x[0])
+        """Cell size in m of the coarse-graining grid, which is square (hx = hy)."""
+        return self.spacing[0]
+
+    @property
+    def mass_flux(self) -> tuple[np.ndarray, np.ndarray]:
+        """q = rho_b v (kg m^-2 s^-1), zero outside the mask."""
+        return (np.where(self.mask, self.rho_b * self.velocity_x, 0.0),
+                np.where(self.mask, self.rho_b * self.velocity_y, 0.0))
 
     def names(self, kind: str) -> list[str]:
         """Names of the 'grid' arrays (ny, nx) or the 'scalar' values that are set."""
         out = []
         for f in dataclass_fields(self):
             value = getattr(self, f.name)
-            if value is None or f.name in ("x", "y"):
+            if value is None or f.name in ("x", "y", "source"):
                 continue
-            is_grid = isinstance(value, np.ndarray) and value.ndim == 2
+            is_grid = isinstance(value, np.ndarray) and value.ndim >= 1
             if (kind == "grid") == is_grid:
                 out.append(f.name)
         return out
 
 
-#: Keys the downstream stages rely on (docs/coarse_grain.md); the rest is optional.
-CONTRACT_KEYS = (
-    "x", "y", "rho_b", "solid_fraction", "velocity_x", "velocity_y", "fluctuating_velocity",
-    "kinetic_pressure", "contact_pressure", "pressure", "shear_rate", "inertial_number",
-    "grad_pk_x", "grad_pk_y", "mask",
-    "rho_m", "mean_diameter", "mill_radius", "omega", "slab_thickness", "charge_mass", "kernel_width",
-)
-
-
 def save_fields(fields_: Fields, path: str | Path) -> Path:
+    """Write fields.npz: every array and scalar that is set."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     data = {f.name: getattr(fields_, f.name) for f in dataclass_fields(Fields)
-            if getattr(fields_, f.name) is not None}
+            if f.name != "source" and getattr(fields_, f.name) is not None}
     np.savez_compressed(path, **data)
     return path
 
@@ -191,7 +250,7 @@ def load_fields(path: str | Path) -> Fields:
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"fields file {path} does not exist")
-    with np.load(path) as data:
+    with np.load(path, allow_pickle=False) as data:
         missing = [k for k in CONTRACT_KEYS if k not in data.files]
         if missing:
             raise ValueError(f"{path}: missing key(s) {missing}")
@@ -201,12 +260,7 @@ def load_fields(path: str | Path) -> Fields:
                 continue
             value = data[f.name]
             values[f.name] = value.item() if value.ndim == 0 else value
-    shape = (len(values["y"]), len(values["x"]))
-    for name, value in values.items():
-        if isinstance(value, np.ndarray) and name not in ("x", "y") and value.shape != shape:
-            raise ValueError(f"{path}: {name} has shape {value.shape}, expected (ny, nx) = {shape}")
-    values["mask"] = values["mask"].astype(bool)
-    return Fields(**values)
+    return Fields(**values, source=str(path))
 
 
 def _stress_virial(frame: Frame, stress_includes_kinetic: bool, mass, vx, vy) -> np.ndarray:

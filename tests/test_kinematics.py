@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from hetmill.kinematics.__main__ import main as kinematics_cli
 from hetmill.kinematics.drum import DrumParameters, rigid_rotation_fields, rolling_drum_fields
-from hetmill.kinematics.fields import GridFields
+from coarse_grain import load_fields, save_fields
 from hetmill.kinematics.pipeline import KinematicsResult, run_kinematics
 from hetmill.mechanisms.mixing import diffusivity
 from hetmill.kinematics.tessellation import voronoi_tessellation
@@ -171,19 +171,19 @@ def test_save_load_and_cli_outputs(tmp_path):
     assert reader.GetOutput().GetCellData().GetArray("mass_over_dpsi_dt") is not None
     for png in ("streamlines.png", "tessellation.png", "mass_histogram.png"):
         assert (tmp_path / png).stat().st_size > 10_000
-    # the analytic field it wrote goes through the DEM path (GridFields.from_npz) unchanged
-    again = run_kinematics(GridFields.from_npz(tmp_path / "fields.npz"), 6, 100)
+    # the analytic field it wrote goes through the DEM path (load_fields) unchanged
+    again = run_kinematics(load_fields(tmp_path / "fields.npz"), 6, 100)
     np.testing.assert_array_equal(again.point_xy, result.point_xy)
 
 
 def test_fields_file_errors_name_the_key(tmp_path, rigid):
     fields, _ = rigid
-    fields.to_npz(tmp_path / "f.npz")
+    save_fields(fields, tmp_path / "f.npz")
     data = dict(np.load(tmp_path / "f.npz"))
     del data["rho_b"]
     np.savez(tmp_path / "broken.npz", **data)
     with pytest.raises(ValueError, match="rho_b"):
-        GridFields.from_npz(tmp_path / "broken.npz")
+        load_fields(tmp_path / "broken.npz")
 
 
 def test_flux_through_a_mask_that_cuts_the_flow_is_reported(rigid):

@@ -17,7 +17,7 @@ from pathlib import Path
 from ..progress import Progress
 from ..provenance import write_run_json
 from .drum import DrumParameters, rolling_drum_fields
-from .fields import GridFields
+from coarse_grain.fields import load_fields, save_fields
 from .output import write_outputs
 from .pipeline import run_kinematics
 
@@ -62,7 +62,7 @@ def _run(argv: list) -> int:
         params = drum_parameters_from(args)
         fields = rolling_drum_fields(params)
         args.out.mkdir(parents=True, exist_ok=True)
-        fields.to_npz(args.out / "fields.npz")
+        save_fields(fields, args.out / "fields.npz")
         source = {"drum": params.__dict__}
     else:
         parser = argparse.ArgumentParser(prog="python -m hetmill.kinematics",
@@ -70,7 +70,7 @@ def _run(argv: list) -> int:
         parser.add_argument("fields", type=Path, help="fields.npz written by the coarse-graining stage")
         _common(parser)
         args = parser.parse_args(argv)
-        fields = GridFields.from_npz(args.fields)
+        fields = load_fields(args.fields)
         source = {"fields": str(args.fields)}
     with Progress(2, "kinematics") as bar:
         result = run_kinematics(fields, args.n_streamlines, args.steps_per_revolution)

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from .fields import GridFields
+from coarse_grain.fields import Fields
 
 GRAVITY = 9.81
 
@@ -159,7 +159,7 @@ def _assemble(x, y, mask, rho_b, vx, vy, shear, pressure, p_k, grad_pk, nu, p, r
     on = lambda a: np.where(mask, a, 0.0)  # noqa: E731
     s = p["grain_size"]
     inertial = shear * s * np.sqrt(p["particle_density"] / np.maximum(pressure, rho_b * GRAVITY * s))
-    return GridFields(
+    return Fields(
         x=x, y=y, rho_b=on(np.full(mask.shape, rho_b)), solid_fraction=on(np.full(mask.shape, nu)),
         velocity_x=on(vx), velocity_y=on(vy), fluctuating_velocity=on(np.sqrt(p_k / rho_b)),
         kinetic_pressure=on(p_k), contact_pressure=on(np.maximum(pressure - p_k, 0.0)),
@@ -169,8 +169,8 @@ def _assemble(x, y, mask, rho_b, vx, vy, shear, pressure, p_k, grad_pk, nu, p, r
         slab_thickness=1.0, charge_mass=rho_b * area, source=p["source"])
 
 
-def rolling_drum_fields(params: DrumParameters) -> GridFields:
-    """GridFields of the rolling drum (unit slab thickness: masses per metre of drum)."""
+def rolling_drum_fields(params: DrumParameters) -> Fields:
+    """Fields of the rolling drum (unit slab thickness: masses per metre of drum)."""
     drum = _RollingDrum(params)
     x, y, h = _grid(drum.R, params.grid_cells)
     X, Y = np.meshgrid(x, y)
@@ -191,7 +191,7 @@ def rolling_drum_fields(params: DrumParameters) -> GridFields:
 
 def rigid_rotation_fields(radius: float, omega: float, cells: int, rho_b: float = 1500.0,
                           particle_density: float = 2500.0, grain_size: float = 0.01,
-                          aspect: float = 1.0) -> GridFields:
+                          aspect: float = 1.0) -> Fields:
     """A disc turning as a rigid body: circular streamlines, period 2 pi / omega everywhere.
 
     aspect > 1 stretches it into the elliptic linear flow of the same area

@@ -17,7 +17,8 @@ import vtk  # noqa: E402
 from matplotlib.collections import PolyCollection  # noqa: E402
 from vtk.util.numpy_support import numpy_to_vtk, numpy_to_vtkIdTypeArray  # noqa: E402
 
-from .fields import GridFields  # noqa: E402
+from coarse_grain.fields import Fields  # noqa: E402
+
 from .pipeline import KinematicsResult  # noqa: E402
 
 
@@ -88,7 +89,7 @@ def _rings(xy, start):
     return [xy[start[k]:start[k + 1]] for k in range(start.size - 1)]
 
 
-def plot_streamlines(result: KinematicsResult, fields: GridFields, path: Path, title: str = "") -> Path:
+def plot_streamlines(result: KinematicsResult, fields: Fields, path: Path, title: str = "") -> Path:
     speed = np.where(fields.mask, np.hypot(fields.velocity_x, fields.velocity_y), np.nan)
     fig, ax = plt.subplots(figsize=(7, 6))
     mesh = ax.pcolormesh(fields.x, fields.y, speed, shading="nearest", cmap="viridis")
@@ -145,7 +146,7 @@ def plot_mass_histogram(result: KinematicsResult, path: Path, title: str = "") -
     return Path(path)
 
 
-def write_outputs(result: KinematicsResult, fields: GridFields, out: Path, title: str = "") -> list[Path]:
+def write_outputs(result: KinematicsResult, fields: Fields, out: Path, title: str = "") -> list[Path]:
     """kinematics.npz (for the solver), report.json, two .vtp files and three PNGs."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

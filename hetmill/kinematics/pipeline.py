@@ -12,9 +12,10 @@ from pathlib import Path
 import numpy as np
 import scipy.ndimage as ndi
 
+from coarse_grain.fields import Fields
+
 from ..graph import CellGraph
 from ..mechanisms.mixing import diffusivity
-from .fields import GridFields
 from .material_points import place_points
 from .sampling import GridSampler
 from .stream_function import solve_stream_function
@@ -27,7 +28,7 @@ from .tessellation import cell_quadrature, voronoi_tessellation
 # +-5 % ring-to-ring alternation on a DEM field, a second the rest).
 BALANCE_PASSES = 2
 
-# GridFields arrays sampled at every material point (same names in point_fields).
+# Fields arrays sampled at every material point (same names in point_fields).
 POINT_FIELDS = ("rho_b", "velocity_x", "velocity_y", "fluctuating_velocity", "pressure",
                 "contact_pressure", "kinetic_pressure", "shear_rate", "inertial_number",
                 "grad_pk_x", "grad_pk_y", "solid_fraction")
@@ -112,7 +113,7 @@ def _stats(values: np.ndarray) -> dict:
             "p05": float(np.percentile(values, 5)), "p95": float(np.percentile(values, 95))}
 
 
-def boundary_outflow(fields: GridFields, sf) -> float:
+def boundary_outflow(fields: Fields, sf) -> float:
     """Mass flux through the charge boundary that psi cannot carry (kg/(m s)).
 
     psi = 0 on the boundary assumes no flux through it; a cataracting charge
@@ -141,14 +142,14 @@ def boundary_outflow(fields: GridFields, sf) -> float:
     return float(np.nanmax(leak) - np.nanmin(leak))
 
 
-def cell_masses(fields: GridFields, mask: np.ndarray, points: np.ndarray, tess) -> np.ndarray:
+def cell_masses(fields: Fields, mask: np.ndarray, points: np.ndarray, tess) -> np.ndarray:
     """rho_b integrated over every clipped Voronoi cell (kg per m of depth)."""
     nodes, weights, owner = cell_quadrature(points, tess.vertex_start, tess.vertices)
     rho_nodes = GridSampler(fields.x, fields.y, mask, nodes)(fields.rho_b)
     return np.bincount(owner, weights=weights * np.nan_to_num(rho_nodes), minlength=points.shape[0])
 
 
-def run_kinematics(fields: GridFields, n_streamlines: int, steps_per_revolution: int) -> KinematicsResult:
+def run_kinematics(fields: Fields, n_streamlines: int, steps_per_revolution: int) -> KinematicsResult:
     """The whole stage on one field (analytic or DEM); deterministic, no random numbers.
 
     Raises ValueError for a field with no closed flow (zero velocity, a mask

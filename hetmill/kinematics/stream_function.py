@@ -15,7 +15,7 @@ import scipy.ndimage as ndi
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .fields import GridFields
+from coarse_grain.fields import Fields
 
 
 @dataclass(frozen=True)
@@ -28,7 +28,7 @@ class StreamFunction:
     report: dict
 
 
-def charge_mask(fields: GridFields) -> tuple[np.ndarray, dict]:
+def charge_mask(fields: Fields) -> tuple[np.ndarray, dict]:
     """The largest 4-connected component of the mask; holes are an error.
 
     psi = 0 on the whole boundary only makes sense on a simply connected
@@ -107,7 +107,7 @@ def mirror_outside(psi: np.ndarray, mask: np.ndarray, theta: np.ndarray) -> np.n
     return out
 
 
-def solve_stream_function(fields: GridFields) -> StreamFunction:
+def solve_stream_function(fields: Fields) -> StreamFunction:
     mask, report = charge_mask(fields)
     hx, hy = fields.spacing
     qx, qy = fields.mass_flux
