@@ -6,13 +6,26 @@ PY     := $(VENV)/bin/python
 export NUMBA_THREADING_LAYER ?= workqueue
 STAMP  := $(VENV)/.requirements-installed
 
-.PHONY: run test deps liggghts clean
+.PHONY: run test ci-pipeline report deps liggghts clean
 
 run: deps liggghts
 	$(VENV)/bin/snakemake --cores 2
 
 test: deps liggghts
 	$(PY) -m pytest -q
+
+# The whole DAG on config/ci.yaml (test mill, 2 revolutions, M = 10) into a fresh
+# temporary results folder, then its report: what .ci/run runs after the tests.
+CI_SNAKEMAKE = $(VENV)/bin/snakemake --configfile config/ci.yaml --replace-workflow-config
+ci-pipeline: deps liggghts
+	@out=$$(mktemp -d) && set -e && \
+	$(CI_SNAKEMAKE) --cores 2 --config results_dir=$$out/results && \
+	$(CI_SNAKEMAKE) --config results_dir=$$out/results --report $$out/report.html && \
+	echo "CI pipeline finished: $$out/results, $$out/report.html"
+
+# snakemake's HTML report of the default run (every figure, table and run.json).
+report:
+	$(VENV)/bin/snakemake --report report.html
 
 deps: $(STAMP)
 
