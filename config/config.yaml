@@ -3,13 +3,14 @@ results_dir: results
 
 # Validation lattices (SPEC section 3): groups of cases, each the product of its lists.
 # `default` is built by `snakemake`; `paper` adds its cases for `snakemake paper`.
-# The slow mixing cases (M = 1 and M >= 100, the Voronoi lattice with the paper
-# scheme: minutes to an hour each, benchmarks/validation_errors.csv) are paper cases.
+# Mixing needs ~45 000 steps (D = 0.01 m2/s on 1 mm cells): only the structured pair
+# case at M = 10 (70 s CPU) is a default; the others (M = 1 and >= 100, the paper scheme,
+# the Voronoi lattice: 50 s CPU to an hour each, benchmarks/validation_errors.csv and
+# benchmarks/pipeline_stages.csv) are paper cases.
 validation:
   default:
     - {mechanisms: [segregation], lattices: [structured, unstructured], schemes: [pair, paper], M: [1, 10, 100], seeds: [1]}
-    - {mechanisms: [mixing], lattices: [structured], schemes: [pair, paper], M: [10], seeds: [1]}
-    - {mechanisms: [mixing], lattices: [unstructured], schemes: [pair], M: [10], seeds: [1]}
+    - {mechanisms: [mixing], lattices: [structured], schemes: [pair], M: [10], seeds: [1]}
   paper:
     - {mechanisms: [segregation, mixing], lattices: [structured, unstructured], schemes: [pair, paper], M: [1, 10, 100, 1000], seeds: [1]}
 

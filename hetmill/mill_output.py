@@ -188,7 +188,9 @@ def write_tracers(result: MillResult, out: Path, revolutions: float = 2.0) -> tu
 
 
 def write_segregation_map(result: MillResult, out: Path) -> Path:
-    """û of the largest grains (arrows) over p_k, and the final d50 beside it."""
+    """û of the largest grains (arrows) over p_k, and the final d50 beside it. Written for
+    every run (one output list for the pipeline); without segregation the arrows are the
+    drift the run's c_o would give."""
     kin, c = result.kinematics, result.config
     final = result.history.output_sizes[-1]
     f = kin.point_fields
@@ -202,7 +204,8 @@ def write_segregation_map(result: MillResult, out: Path) -> Path:
     xy = kin.point_xy[::every]
     ax.quiver(xy[:, 0], xy[:, 1], drift[::every, 0], drift[::every, 1], color="c", scale_units="xy", angles="xy",
               scale=float(np.percentile(np.hypot(*drift.T), 90)) / 0.3)
-    ax.set_title("û(s_max) = (1 − s̃/s_max) ∇p_k/(ρ_b c_o) over p_k")
+    ax.set_title("û(s_max) = (1 − s̃/s_max) ∇p_k/(ρ_b c_o) over p_k"
+                 + ("" if c.segregation else "\n(segregation off in this run)"))
     d50_mm = row_medians(final) * 1e3
     cells2 = _cells(result, d50_mm, ax2, (0, max(float(np.percentile(d50_mm, 99)), 1.0)))
     fig.colorbar(cells2, ax=ax2, label="d50 (mm)")
@@ -230,8 +233,7 @@ def write_outputs(result: MillResult, out: Path, wall_s: float | None = None, an
     write_d50_field(result, out)
     write_tracers(result, out)
     write_history(result, out)
-    if result.config.segregation:
-        write_segregation_map(result, out)
+    write_segregation_map(result, out)
     if animation:
         write_animation(result, out)
     info = summary(result, wall_s)

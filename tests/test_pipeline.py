@@ -137,8 +137,10 @@ def test_report_has_every_figure_table_and_run_parameters(ci_run):
     html = report.read_text()
     decoder = json.JSONDecoder()
     results = tmp / "results"
-    figures = list(results.rglob("*.png"))
-    assert len(figures) >= 19  # DEM 2, fields 6, kinematics 2 x 3, mill 3, validation 2
+    # the cached stages' folders are symlinks into the cache: walk through them
+    figures = [Path(folder) / name for folder, _, names in os.walk(results, followlinks=True)
+               for name in names if name.endswith(".png")]
+    assert len(figures) >= 20  # DEM 2, fields 6, kinematics 2 x 3, mill 4, validation 2
     (mill,) = (results / "mill").iterdir()
     parameters = [folder / "run.json" for stage in ("dem", "fields", "kinematics") for folder in (results / stage).iterdir()]
     wanted = figures + parameters + [mill / "run.json", mill / "psd.csv", mill / "summary.json",

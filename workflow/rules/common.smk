@@ -1,5 +1,6 @@
-# Shared set-up of every rule file: config validation before any job runs,
-# the Python interpreter the rules call, and the list of final targets.
+# Shared set-up of the stages' files: config validation before any job runs,
+# the Python interpreter the rules call, the cache switch, and the lists of targets.
+import os
 import sys
 from pathlib import Path
 
@@ -8,7 +9,6 @@ from snakemake.utils import validate
 
 REPO = Path(workflow.basedir)
 sys.path.insert(0, str(REPO))
-
 
 
 def typed_scalars(node):
@@ -30,9 +30,14 @@ for _section in list(config):
         config[_section] = typed_scalars(config[_section])
 validate(config, str(REPO / "workflow" / "schemas" / "config.schema.yaml"))
 
-# The interpreter running snakemake has the pinned packages; rules call the
-# same one so a job sees exactly what the DAG was built with.
-PYTHON = sys.executable
+# The interpreter running snakemake has the pinned packages: its folder goes first on
+# the PATH the jobs inherit, so a rule's `python -m ...` is that interpreter and a job
+# sees exactly what the DAG was built with (the folder is not part of any cache key).
+envvars:
+    "PATH",
+
+
+os.environ["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")])
 RESULTS = config.get("results_dir", "results")
 # Between-workflow cache (`snakemake --cache` with SNAKEMAKE_OUTPUT_CACHE set): the DEM,
 # coarse-graining and streamline rules are eligible ("omit-software": there is no conda
@@ -43,8 +48,8 @@ CACHE_MODE = "omit-software" if workflow.enable_cache else False
 
 
 def drop_benchmark_if_cached(rule_name):
-    """Call after a rule with `cache: CACHE_MODE`: under --cache, back to no benchmark
-    (the state of a rule defined without the directive)."""
+    """Called after each cached rule (its cache directive is CACHE_MODE); under --cache, back to no
+    benchmark (the state of a rule defined without the directive)."""
     if workflow.enable_cache:
         workflow.get_rule(rule_name)._benchmark = None
 

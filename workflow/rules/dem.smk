@@ -4,23 +4,9 @@
 # The folder is the rule's one output (a directory: Snakemake's between-workflow cache
 # takes a single output, and the snapshot reads the LIGGGHTS log as well as the dump);
 # prepare, run and snapshot are one job.
-import json
-
-from liggghts_inputs.parameters import MillParameters
-from liggghts_inputs.prepare import run_folder_name
-
-DEM = config.get("dem", {})
-MILLS = {name: MillParameters.from_config(name, section)
-         for name, section in config.get("mills", {}).items()}
-DEM_RUNS = {run_folder_name(params): name for name, params in MILLS.items()}
-for _mill in DEM.get("targets", []):
-    if _mill not in MILLS:
-        raise ValueError(f"config dem.targets: no mill '{_mill}' under 'mills:' (have {sorted(MILLS)})")
 
 
-def dem_folder(mill):
-    """Run folder of a configured mill (what downstream stages take as input)."""
-    return f"{RESULTS}/dem/{run_folder_name(MILLS[mill])}"
+include: "helpers/dem.smk"  # definitions
 
 
 wildcard_constraints:
@@ -44,9 +30,9 @@ rule dem_run:
         mem_mb=2000,
         runtime=30,
     shell:
-        "({PYTHON} -m liggghts_inputs prepare --mill {params.mill} --params-json {params.mill_json:q} {output} && "
-        "{PYTHON} -m liggghts_inputs run {output} --threads {threads} && "
-        "{PYTHON} -m liggghts_inputs snapshot {output} {output}/snapshot.png --settle-png {output}/settle.png) "
+        "(python -m liggghts_inputs prepare --mill {params.mill} --params-json {params.mill_json:q} {output} && "
+        "python -m liggghts_inputs run {output} --threads {threads} && "
+        "python -m liggghts_inputs snapshot {output} {output}/snapshot.png --settle-png {output}/settle.png) "
         "> {log} 2>&1"
 
 

@@ -1,28 +1,9 @@
 # Coarse-graining of a DEM run into continuum fields (coarse_grain package, docs/coarse_grain.md).
 # The output folder is keyed by the DEM run ({mill}-{demhash}, made by workflow/rules/dem.smk)
 # and by the hash of the `coarse_grain` config section only, so a solver change re-uses it.
-from hetmill.provenance import params_hash
-
-COARSE_GRAIN = config["coarse_grain"]
-COARSE_GRAIN_HASH = params_hash(COARSE_GRAIN)
 
 
-def fields_folder(dem_run):
-    """Fields folder of the DEM run folder name `dem_run` = "<mill>-<demhash>" (for downstream
-    rules): <results>/fields/<mill>-<demhash>-<cghash>, holding fields.npz."""
-    return f"{RESULTS}/fields/{dem_run}-{COARSE_GRAIN_HASH}"
-
-
-def coarse_grain_options(wildcards):
-    c = COARSE_GRAIN
-    options = [f"--kernel-width-diameters {c['kernel_width_diameters']}",
-               f"--mask-solid-fraction {c['mask_solid_fraction']}",
-               f"--diffusivity-l {c['diffusivity_l']}"]
-    if c.get("grid_spacing_m") is not None:
-        options.append(f"--grid-spacing-m {c['grid_spacing_m']}")
-    if c.get("diffusivity_size_m") is not None:
-        options.append(f"--diffusivity-size-m {c['diffusivity_size_m']}")
-    return " ".join(options)
+include: "helpers/fields.smk"  # definitions
 
 
 rule coarse_grain:
@@ -48,7 +29,7 @@ rule coarse_grain:
         mem_mb=2000,
         runtime=20,
     shell:
-        "NUMBA_NUM_THREADS={threads} {PYTHON} -m coarse_grain {input.dem}/dump/particles.dump "
+        "NUMBA_NUM_THREADS={threads} python -m coarse_grain {input.dem}/dump/particles.dump "
         "--summary {input.dem}/dem_summary.json --out {output} {params.options} > {log} 2>&1"
 
 

@@ -2,23 +2,9 @@
 # segregation and mixing on the structured and unstructured lattices.
 # config validation.default / validation.paper are lists of case groups; each
 # group is the product of its lists (mechanisms x lattices x schemes x M x seeds).
-VALIDATION = config["validation"]
-VALIDATION_DIR = f"{RESULTS}/validation"
 
 
-def validation_runs(groups):
-    """error.csv of every case of the groups, each case once, in a stable order."""
-    runs = []
-    for group in groups:
-        runs += expand(f"{VALIDATION_DIR}/{{mechanism}}-{{lattice}}-{{scheme}}-M{{M}}-seed{{seed}}/error.csv",
-                       mechanism=group["mechanisms"], lattice=group["lattices"], scheme=group["schemes"],
-                       M=group["M"], seed=group["seeds"])
-    return list(dict.fromkeys(runs))
-
-
-def validation_groups(name):
-    """Case groups of the summary `name`: default, or default + paper."""
-    return VALIDATION["default"] + (VALIDATION.get("paper", []) if name == "paper" else [])
+include: "helpers/validation.smk"  # definitions
 
 
 rule validation_run:
@@ -46,7 +32,7 @@ rule validation_run:
     benchmark:
         f"{RESULTS}/benchmarks/validation/{{mechanism}}-{{lattice}}-{{scheme}}-M{{M}}-seed{{seed}}.tsv"
     shell:
-        "NUMBA_NUM_THREADS={threads} {PYTHON} -m hetmill validate {wildcards.mechanism} "
+        "NUMBA_NUM_THREADS={threads} python -m hetmill validate {wildcards.mechanism} "
         "--lattice {wildcards.lattice} --scheme {wildcards.scheme} --M {wildcards.M} "
         "--seed {wildcards.seed} --out {params.out} > {log} 2>&1"
 
@@ -70,8 +56,10 @@ rule validation_summary:
     benchmark:
         f"{RESULTS}/benchmarks/validation/{{name}}_summary.tsv"
     shell:
-        "{PYTHON} -m hetmill validation-summary {input} --table {output.table} --plot {output.plot} > {log} 2>&1"
+        "python -m hetmill validation-summary {input} --table {output.table} --plot {output.plot} > {log} 2>&1"
 
 
 FINAL_TARGETS.append(f"{VALIDATION_DIR}/default_errors.csv")
+
+
 PAPER_TARGETS.append(f"{VALIDATION_DIR}/paper_errors.csv")

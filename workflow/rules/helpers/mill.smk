@@ -1,0 +1,55 @@
+# Definitions used by the rules of ../mill.smk (config sections, paths, hashes,
+# command-line options), apart from the rules as `snakemake --lint` asks.
+import json
+
+from hetmill.solver import MillConfig, resolve_run
+
+MILL_RUNS = config.get("runs", {})
+MILL_OUTPUTS = ["summary.json", "psd.csv", "psd_cdf.png", "d50_field.vtp", "d50_field.png", "tracers.csv",
+                "tracers.png", "segregation_map.png", "history.csv", "d50.gif", "run.json"]
+# what `snakemake --report` shows of each run: figures, the PSD table and the run's parameters
+MILL_REPORTED = {"psd_cdf.png", "d50_field.png", "tracers.png", "segregation_map.png", "d50.gif", "psd.csv",
+                 "summary.json", "run.json"}
+
+
+def mill_output(name):
+    path = f"{RESULTS}/mill/{{run}}-{{mhash}}/{name}"
+    if name not in MILL_REPORTED:
+        return path
+    return report(path, caption=f"../report/mill_{name.replace('.', '_')}.rst", category="Mill runs",
+                  subcategory="{run}-{mhash}", labels={"run": "{run}", "file": name})
+
+
+def mill_run_config(run):
+    values, _ = resolve_run(config, run)
+    try:
+        MillConfig.from_dict(values)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"config runs.{run}: {error}") from None
+    return values
+
+
+def mill_kinematics_folder(run):
+    """Kinematics of the run's source mill: its DEM run -> fields -> kinematics."""
+    source = MILL_RUNS[run]["source"]
+    if source not in MILLS:
+        raise ValueError(f"config runs.{run}.source: no mill '{source}' under 'mills:' (have {sorted(MILLS)})")
+    return kinematics_folder_for_dem(run_folder_name(MILLS[source]))
+
+
+def mill_folder(run):
+    params = {"mill": mill_run_config(run), "kinematics": Path(mill_kinematics_folder(run)).name}
+    return f"{RESULTS}/mill/{run}-{params_hash(params)}"
+
+
+def mill_run_json(wildcards):
+    """The run's resolved parameters, for the CLI; a folder whose hash is not the
+    config's would hold another run's results, so it is refused."""
+    expected = Path(mill_folder(wildcards.run)).name
+    if f"{wildcards.run}-{wildcards.mhash}" != expected:
+        raise ValueError(f"mill folder {wildcards.run}-{wildcards.mhash} does not match the config ({expected})")
+    return json.dumps(mill_run_config(wildcards.run), sort_keys=True)
+
+
+for _run in MILL_RUNS:
+    mill_run_config(_run)  # fail at DAG build, naming the run
