@@ -187,3 +187,26 @@ def test_snakemake_checks_the_runs_when_the_dag_is_built(tmp_path):
     plan = good.stdout
     assert "rule mill_run:" in plan and "good_run-" in plan
     assert "rule kinematics_fields:" in plan
+
+
+def test_cli_params_json_is_the_resolved_run_of_a_config(mill_kinematics, tmp_path, capsys):
+    """What workflow/rules/mill.smk passes (--params-json) runs the same as the config file."""
+    import json
+
+    from hetmill.solver import resolve_run
+
+    kin_file = mill_kinematics.save(tmp_path / "kinematics.npz")
+    config = {"mill_solver": {"M": 6, "revolutions": 0.5, "output_revolutions": [0, 0.5], "n_tracers": 2},
+              "runs": {"quick": {"source": "test", "seed": 3, "mixing": False}}}
+    (tmp_path / "config.yaml").write_text(yaml.safe_dump(config))
+    common = ["--kinematics", str(kin_file), "--quiet", "--no-animation"]
+    assert main(["mill", str(tmp_path / "config.yaml"), "--run", "quick", "--out", str(tmp_path / "a"), *common]) == 0
+    from_file = capsys.readouterr().out.strip().splitlines()[-1]
+    resolved, _ = resolve_run(config, "quick")
+    assert main(["mill", "--params-json", json.dumps(resolved), "--out", str(tmp_path / "b"), *common]) == 0
+    assert capsys.readouterr().out.strip().splitlines()[-1] == from_file
+    assert json.loads((tmp_path / "b" / "run.json").read_text())["mill"]["seed"] == 3
+    assert main(["mill", "--params-json", "{M: 6", "--out", str(tmp_path / "c"), *common]) == 2
+    assert "--params-json is not JSON" in capsys.readouterr().err
+    assert main(["mill", "--params-json", json.dumps({"M": 6, "speed": 1}), "--out", str(tmp_path / "c"), *common]) == 2
+    assert "unknown keys ['speed']" in capsys.readouterr().err

@@ -151,3 +151,22 @@ def test_report_has_every_figure_table_and_run_parameters(ci_run):
         entry, _ = decoder.raw_decode(html, html.index(key) + len(key))
         assert entry["data_uri"].startswith("data:") and entry["caption"], path
     assert "Coarse-grained continuum fields" in html
+
+
+@pytest.mark.parametrize("section, key, value", [
+    ("mills", "lifter_angle_deg", 15.0),            # unknown key
+    ("mills", "speed_fraction_of_critical", -0.6),  # negative speed
+    ("mills", "fill_fraction", 1.2),                # fill of 120 %
+    ("mill_solver", "M", "ten"),                    # wrong type
+])
+def test_bad_config_fails_before_any_job_naming_the_key(tmp_path, section, key, value):
+    config = ci_config(tmp_path / "results")
+    (config["mills"]["test_mill"] if section == "mills" else config[section])[key] = value
+    configfile = tmp_path / "bad.yaml"
+    configfile.write_text(yaml.safe_dump(config))
+    done = subprocess.run([str(SNAKEMAKE), "--cores", "1", "--configfile", str(configfile),
+                           "--replace-workflow-config"], cwd=REPO, capture_output=True, text=True, timeout=300)
+    output = done.stdout + done.stderr
+    assert done.returncode != 0 and "Error validating config file" in output
+    assert key in output, output[-3000:]
+    assert not (tmp_path / "results").exists()  # nothing ran
