@@ -12,7 +12,8 @@ rule coarse_grain:
     output:
         # one folder (fields.npz, fields.vti, run.json, the maps): the cache takes one output
         report(directory(f"{RESULTS}/fields/{{mill}}-{{demhash}}-{{cghash}}"),
-               patterns=["{file}.png", "{file}.json"], caption="../report/fields.rst", category="Fields", subcategory="{mill}-{demhash}-{cghash}"),
+               patterns=["{file}.png", "{file}.json"], caption="../report/fields.rst", category="Fields",
+               subcategory="{mill}-{demhash}-{cghash}"),
     wildcard_constraints:
         mill=r"[A-Za-z0-9_]+",
         demhash=r"[0-9a-f]{8}",

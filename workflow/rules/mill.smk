@@ -34,7 +34,7 @@ rule mill_run:
         "--kinematics {input.kinematics}/kinematics.npz --out {params.out} --quiet > {log} 2>&1"
 
 
-# The mill runs need the DEM fields (workflow/rules/fields.smk, `fields_folder`): only
+# The mill runs need the DEM fields (fields.smk; `fields_folder` of helpers/fields.smk): only
 # when that rule file is part of the DAG are they targets.
 if "fields_folder" in globals():
     for _run, _spec in MILL_RUNS.items():
