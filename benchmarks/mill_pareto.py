@@ -30,7 +30,8 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from benchmarks.common import HERE, ag_file, cpu_and_wall, load_average  # noqa: E402
-from hetmill.kinematics import GridFields, KinematicsResult, run_kinematics  # noqa: E402
+from coarse_grain.fields import load_fields  # noqa: E402
+from hetmill.kinematics import KinematicsResult, run_kinematics  # noqa: E402
 from hetmill.mill_output import SIZE_GRID_M  # noqa: E402
 from hetmill.screening import cdf, d50  # noqa: E402
 from hetmill.solver import MillConfig, run_mill  # noqa: E402
@@ -49,7 +50,7 @@ def main():
     parser.add_argument("--fields")
     parser.add_argument("--kinematics", help="the default (20 streamlines, 200 steps/rev) kinematics.npz")
     args = parser.parse_args()
-    fields = GridFields.from_npz(ag_file("fields", "fields.npz", args.fields))
+    fields = load_fields(ag_file("fields", "fields.npz", args.fields))
     kinematics = {(20, 200): KinematicsResult.load(ag_file("kinematics", "kinematics.npz", args.kinematics))}
     run_mill(kinematics[(20, 200)], MillConfig(M=10, revolutions=0.05, output_revolutions=(0,)), progress=False)
     rows, finals = [], {}

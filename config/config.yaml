@@ -1,13 +1,18 @@
 # Default scenes. Every key is checked against workflow/schemas/config.schema.yaml.
 results_dir: results
 
+# Validation lattices (SPEC section 3): groups of cases, each the product of its lists.
+# `default` is built by `snakemake`; `paper` adds its cases for `snakemake paper`.
+# Mixing needs ~45 000 steps (D = 0.01 m2/s on 1 mm cells): only the structured pair
+# case at M = 10 (70 s CPU) is a default; the others (M = 1 and >= 100, the paper scheme,
+# the Voronoi lattice: 50 s CPU to an hour each, benchmarks/validation_errors.csv and
+# benchmarks/pipeline_stages.csv) are paper cases.
 validation:
-  mechanisms: [segregation, mixing]
-  lattices: [structured, unstructured]
-  schemes: [pair, paper]
-  M: [1, 10, 100]
-  paper_M: [1000]
-  seeds: [1]
+  default:
+    - {mechanisms: [segregation], lattices: [structured, unstructured], schemes: [pair, paper], M: [1, 10, 100], seeds: [1]}
+    - {mechanisms: [mixing], lattices: [structured], schemes: [pair], M: [10], seeds: [1]}
+  paper:
+    - {mechanisms: [segregation, mixing], lattices: [structured, unstructured], schemes: [pair, paper], M: [1, 10, 100, 1000], seeds: [1]}
 
 # DEM scenes (LIGGGHTS). Keys are SI unless they name a unit. Each mill's run folder is
 # results/dem/<mill>-<params_hash of its parameters>, so solver changes re-use it.

@@ -19,7 +19,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from hetmill.graph import CellGraph
-from hetmill.kinematics.fields import GRID_ARRAYS, GridFields
+from coarse_grain.fields import GRID_ARRAYS, load_fields
 from hetmill.kinematics.drum import rigid_rotation_fields
 from hetmill.lattices import structured_lattice, voronoi_lattice
 from hetmill.mechanisms.swaps import PairScheme, PaperScheme, SwapInputs, make_scheme
@@ -395,12 +395,12 @@ def test_coarse_grained_fields_with_non_finite_values_inside_the_mask_are_reject
     path = tmp_path / "fields.npz"
     np.savez(path, **arrays, **scalars)
     with pytest.raises(ValueError, match=f"{path}.*'{name}'.*not finite"):
-        GridFields.from_npz(path)
+        load_fields(path)
     outside = getattr(good, name).copy()
     outside[~good.mask] = np.nan  # outside the charge nothing is read
     arrays[name] = outside
     np.savez(path, **arrays, **scalars)
-    GridFields.from_npz(path)
+    load_fields(path)
 
 
 # ------------------------------------------------------------ what a scene does not need (SPEC §1)

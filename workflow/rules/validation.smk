@@ -1,20 +1,20 @@
 # Validation lattices of SPEC §3 (no DEM, no streamlines): bidisperse
 # segregation and mixing on the structured and unstructured lattices.
-VALIDATION = config["validation"]
-VALIDATION_DIR = f"{RESULTS}/validation"
+# config validation.default / validation.paper are lists of case groups; each
+# group is the product of its lists (mechanisms x lattices x schemes x M x seeds).
 
 
-def validation_runs(Ms):
-    return expand(f"{VALIDATION_DIR}/{{mechanism}}-{{lattice}}-{{scheme}}-M{{M}}-seed{{seed}}/error.csv",
-                  mechanism=VALIDATION["mechanisms"], lattice=VALIDATION["lattices"],
-                  scheme=VALIDATION["schemes"], M=Ms, seed=VALIDATION["seeds"])
+include: "helpers/validation.smk"  # definitions
 
 
 rule validation_run:
     output:
         error=f"{VALIDATION_DIR}/{{mechanism}}-{{lattice}}-{{scheme}}-M{{M}}-seed{{seed}}/error.csv",
         profile=f"{VALIDATION_DIR}/{{mechanism}}-{{lattice}}-{{scheme}}-M{{M}}-seed{{seed}}/profile.csv",
-        plot=f"{VALIDATION_DIR}/{{mechanism}}-{{lattice}}-{{scheme}}-M{{M}}-seed{{seed}}/spatiotemporal.png",
+        plot=report(f"{VALIDATION_DIR}/{{mechanism}}-{{lattice}}-{{scheme}}-M{{M}}-seed{{seed}}/spatiotemporal.png",
+                    caption="../report/validation_case.rst", category="Validation", subcategory="cases",
+                    labels={"mechanism": "{mechanism}", "lattice": "{lattice}", "scheme": "{scheme}",
+                            "M": "{M}", "seed": "{seed}"}),
     wildcard_constraints:
         mechanism="segregation|mixing",
         lattice="structured|unstructured",
@@ -32,17 +32,19 @@ rule validation_run:
     benchmark:
         f"{RESULTS}/benchmarks/validation/{{mechanism}}-{{lattice}}-{{scheme}}-M{{M}}-seed{{seed}}.tsv"
     shell:
-        "NUMBA_NUM_THREADS={threads} {PYTHON} -m hetmill validate {wildcards.mechanism} "
+        "NUMBA_NUM_THREADS={threads} python -m hetmill validate {wildcards.mechanism} "
         "--lattice {wildcards.lattice} --scheme {wildcards.scheme} --M {wildcards.M} "
         "--seed {wildcards.seed} --out {params.out} > {log} 2>&1"
 
 
 rule validation_summary:
     input:
-        lambda wc: validation_runs(VALIDATION["M"] + (VALIDATION.get("paper_M", []) if wc.name == "paper" else [])),
+        lambda wc: validation_runs(validation_groups(wc.name)),
     output:
-        table=f"{VALIDATION_DIR}/{{name}}_errors.csv",
-        plot=f"{VALIDATION_DIR}/{{name}}_error_vs_M.png",
+        table=report(f"{VALIDATION_DIR}/{{name}}_errors.csv", caption="../report/validation_summary.rst",
+                     category="Validation", subcategory="summary", labels={"cases": "{name}", "file": "table"}),
+        plot=report(f"{VALIDATION_DIR}/{{name}}_error_vs_M.png", caption="../report/validation_summary.rst",
+                    category="Validation", subcategory="summary", labels={"cases": "{name}", "file": "figure"}),
     wildcard_constraints:
         name="default|paper",
     threads: 1
@@ -54,8 +56,10 @@ rule validation_summary:
     benchmark:
         f"{RESULTS}/benchmarks/validation/{{name}}_summary.tsv"
     shell:
-        "{PYTHON} -m hetmill validation-summary {input} --table {output.table} --plot {output.plot} > {log} 2>&1"
+        "python -m hetmill validation-summary {input} --table {output.table} --plot {output.plot} > {log} 2>&1"
 
 
 FINAL_TARGETS.append(f"{VALIDATION_DIR}/default_errors.csv")
+
+
 PAPER_TARGETS.append(f"{VALIDATION_DIR}/paper_errors.csv")
