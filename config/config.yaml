@@ -9,8 +9,7 @@ results_dir: results
 # benchmarks/pipeline_stages.csv) are paper cases.
 validation:
   default:
-    - {mechanisms: [segregation], lattices: [structured, unstructured], schemes: [pair, paper], M: [1, 10, 100], seeds: [1]}
-    - {mechanisms: [mixing], lattices: [structured], schemes: [pair], M: [10], seeds: [1]}
+    - {mechanisms: [segregation, mixing], lattices: [structured, unstructured], schemes: [pair, paper], M: [1, 10, 100], seeds: [1]}
   paper:
     - {mechanisms: [segregation, mixing], lattices: [structured, unstructured], schemes: [pair, paper], M: [1, 10, 100, 1000], seeds: [1]}
 
