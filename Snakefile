@@ -15,6 +15,7 @@ include: "workflow/rules/dem.smk"
 include: "workflow/rules/fields.smk"
 include: "workflow/rules/kinematics.smk"
 include: "workflow/rules/mill.smk"
+include: "workflow/rules/lab_drums.smk"
 
 
 rule all:

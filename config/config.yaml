@@ -151,3 +151,33 @@ runs:
   ag_crush_seg: {source: ag_mill, target: final, mixing: false}
   ag_all_three_M10: {source: ag_mill, target: final, M: 10}
   ag_all_three_M1000: {source: ag_mill, target: paper, M: 1000}
+
+# Lab drums without crushing (paper section 4, Appendix A; hetmill.lab_drums, docs/lab_drums.md):
+# the solver on the analytic kinematics of lab_drums.<drum>. Final target: every M of `M` for
+# every seed; paper target: paper_M (first seed), the sweeps (every seed, M = sweep_M) and the
+# calibrations.
+lab_scenes:
+  seeds: [1, 2, 3, 4, 5]
+  sample_bins: 12             # index samples: squares of side diameter / 12
+  index_per_revolution: 40
+  mixing:                     # Table 1; Fig. 9 e-i, Fig. A1
+    drum: mixing_drum
+    mixing_l: 10
+    M: [1, 10]
+    paper_M: [1000]
+    revolutions: 1
+    output_revolutions: [0.25, 0.5, 0.75, 1]
+    swap_passes: 8
+    sweep: [0.1, 1, 10]
+    calibration: {target: 0.8, bracket: [0.1, 100], M: 1}   # Lacey index after one revolution
+  segregation:                # Table 2; Fig. 9 j-n, Fig. A2
+    drum: segregation_drum
+    c0_per_s: 0.05
+    sizes_mm: [1, 2]
+    M: [10]
+    paper_M: [1000]
+    revolutions: 8
+    output_revolutions: [1, 2, 3, 4]
+    swap_passes: 16
+    sweep: [1, 0.1, 0.05]
+    calibration: {target: 4, fraction: 0.9, bracket: [0.01, 2], M: 10, revolutions: 10}

@@ -1,4 +1,4 @@
-"""Command line: `python -m hetmill validate|validation-summary|mill ...`."""
+"""Command line: `python -m hetmill validate|validation-summary|mill|lab-drum|lab-summary|lab-sweep|calibrate ...`."""
 from __future__ import annotations
 
 import argparse
@@ -62,6 +62,88 @@ def _mill(args) -> int:
     return 0
 
 
+def _lab_drum(args) -> int:
+    from pathlib import Path
+
+    from hetmill.kinematics.pipeline import KinematicsResult
+    from hetmill.lab_drum_output import write_run
+    from hetmill.lab_drums import load_scene_config, run_lab_drum
+    from hetmill.provenance import write_run_json
+
+    config, _ = load_scene_config(args.config, args.scene, M=args.M, seed=args.seed, mixing_l=args.mixing_l,
+                                  c0_per_s=args.c0, revolutions=args.revolutions, swap_passes=args.swap_passes)
+    kin = KinematicsResult.load(args.kinematics)
+    result = run_lab_drum(kin, config, progress=not args.quiet)
+    info = write_run(result, kin, Path(args.out), args.kinematics)
+    write_run_json(args.out, {"lab_drum": info["config"], "kinematics": str(args.kinematics)})
+    name = "lacey_index" if config.scene == "mixing" else "segregation_index"
+    print(f"steps={info['steps']} swap_passes={info['swap_passes']} wall_s={info['wall_s']:.1f} "
+          f"{name}_final={info[name + '_final']:.4f}")
+    if config.scene == "segregation":
+        print(f"revolutions_to_90_percent={info['revolutions_to_90_percent']:.3f} "
+              f"core_small_fraction={info['core_small_fraction_final']:.3f} "
+              f"outer_small_fraction={info['outer_small_fraction_final']:.3f}")
+    return 0
+
+
+def _lab_summary(args) -> int:
+    from hetmill.lab_drum_output import seed_summary
+
+    table = seed_summary(args.runs, args.table, args.plot, args.label)
+    print(table.iloc[[0, len(table) // 2, -1]].to_string(index=False))
+    return 0
+
+
+def _lab_sweep(args) -> int:
+    import json
+    from pathlib import Path
+
+    from hetmill.kinematics.pipeline import KinematicsResult
+    from hetmill.lab_drum_output import sweep_summary
+
+    groups = {}
+    for folder in args.runs:
+        config = json.loads((Path(folder) / "summary.json").read_text())["config"]
+        value = config["mixing_l"] if config["scene"] == "mixing" else config["c0_per_s"]
+        groups.setdefault(value, []).append(folder)
+    table = sweep_summary(groups, KinematicsResult.load(args.kinematics), args.table, args.index_plot,
+                          args.states_plot, args.title)
+    print(table.to_string(index=False))
+    return 0
+
+
+def _calibrate(args) -> int:
+    import json
+    from pathlib import Path
+
+    from hetmill.kinematics.pipeline import KinematicsResult
+    from hetmill.lab_drums import calibrate, load_scene_config
+
+    _, section = load_scene_config(args.config, args.scene)
+    settings = section.get("calibration") or {}
+    base, _ = load_scene_config(args.config, args.scene, M=args.M or settings.get("M"), seed=args.seed,
+                                revolutions=args.revolutions or settings.get("revolutions"))
+    settings = {**settings,
+                **{k: v for k, v in (("target", args.target), ("bracket", args.bracket)) if v is not None}}
+    if "target" not in settings or "bracket" not in settings:
+        raise ValueError(f"lab_scenes.{args.scene}.calibration needs a target and a bracket (or --target, --bracket)")
+    kin = KinematicsResult.load(args.kinematics)
+    report = calibrate(kin, base, float(settings["target"]), tuple(float(b) for b in settings["bracket"]),
+                       float(settings.get("fraction", 0.9)), float(settings.get("rel_tol", 0.05)),
+                       int(settings.get("max_evaluations", 12)), progress=not args.quiet)
+    report["kinematics"] = str(args.kinematics)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(report, indent=2))
+    for run in report["runs"]:
+        print(" ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in run.items()))
+    if report["found"]:
+        print(f"calibrated {report['parameter']}={report['value']:.4g}")
+    else:
+        print(f"no root in the bracket: {report['message']}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m hetmill", description=__doc__)
     verbs = parser.add_subparsers(dest="verb", required=True)
@@ -96,6 +178,46 @@ def build_parser() -> argparse.ArgumentParser:
     mill.add_argument("--no-animation", action="store_true", help="skip the d50 GIF")
     mill.add_argument("--quiet", action="store_true", help="no progress line")
     mill.set_defaults(run=_mill)
+    lab = verbs.add_parser("lab-drum", help="a lab drum without crushing: mixing or segregation (paper §4)")
+    lab.add_argument("config", help="pipeline YAML with a lab_scenes: section")
+    lab.add_argument("--scene", choices=["mixing", "segregation"], required=True)
+    lab.add_argument("--kinematics", required=True, help="kinematics.npz of the drum")
+    lab.add_argument("--out", required=True, help="output folder")
+    lab.add_argument("--M", type=int, help="heterarchical cells per point (default: the first of the config's M)")
+    lab.add_argument("--seed", type=int)
+    lab.add_argument("--mixing-l", type=float, help="l of Eq. 9 (mixing)")
+    lab.add_argument("--c0", type=float, help="segregation rate c_o, 1/s")
+    lab.add_argument("--revolutions", type=float)
+    lab.add_argument("--swap-passes", type=int, help="swap passes per advection step")
+    lab.add_argument("--quiet", action="store_true")
+    lab.set_defaults(run=_lab_drum)
+    summary = verbs.add_parser("lab-summary", help="mean and spread of a lab-drum index over seeds")
+    summary.add_argument("runs", nargs="+", help="lab-drum output folders (same scene and parameters)")
+    summary.add_argument("--table", required=True)
+    summary.add_argument("--plot", required=True)
+    summary.add_argument("--label", default="")
+    summary.set_defaults(run=_lab_summary)
+    sweep = verbs.add_parser("lab-sweep", help="index and final states against l or c_o (paper Fig. A1, A2)")
+    sweep.add_argument("runs", nargs="+", help="lab-drum output folders, grouped by their l or c_o")
+    sweep.add_argument("--kinematics", required=True)
+    sweep.add_argument("--table", required=True)
+    sweep.add_argument("--index-plot", required=True)
+    sweep.add_argument("--states-plot", required=True)
+    sweep.add_argument("--title", default="")
+    sweep.set_defaults(run=_lab_sweep)
+    cal = verbs.add_parser("calibrate", help="bisect c_o (segregation) or l (mixing) to a target (paper §4)")
+    cal.add_argument("scene", choices=["segregation", "mixing"])
+    cal.add_argument("config", help="pipeline YAML with lab_scenes.<scene>.calibration")
+    cal.add_argument("--kinematics", required=True)
+    cal.add_argument("--out", required=True, help="calibration report (JSON)")
+    cal.add_argument("--target", type=float,
+                     help="segregation: revolutions to reach 90 %% of the final index; mixing: Lacey index after the run")
+    cal.add_argument("--bracket", type=float, nargs=2, help="lo hi of c_o (1/s) or l")
+    cal.add_argument("--M", type=int)
+    cal.add_argument("--seed", type=int)
+    cal.add_argument("--revolutions", type=float, help="length of every run")
+    cal.add_argument("--quiet", action="store_true")
+    cal.set_defaults(run=_calibrate)
     return parser
 
 

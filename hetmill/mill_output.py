@@ -102,8 +102,8 @@ def write_psd(result: MillResult, out: Path) -> tuple[Path, Path]:
     return csv, png
 
 
-def _cells(result: MillResult, values, ax, clim, cmap="viridis_r"):
-    kin = result.kinematics
+def draw_cells(kin, values, ax, clim, cmap="viridis_r"):
+    """The Voronoi cells of a KinematicsResult coloured by one value per point."""
     cells = PolyCollection(_rings(kin.cell_xy, kin.cell_start), array=values, cmap=cmap, clim=clim, edgecolor="none")
     ax.add_collection(cells)
     ax.autoscale_view()
@@ -121,7 +121,7 @@ def write_d50_field(result: MillResult, out: Path) -> tuple[Path, Path]:
     clim = (0.0, max(float(np.percentile(next(iter(fields.values())), 99)), 1.0))
     fig, axes = plt.subplots(1, len(labels), figsize=(3.2 * len(labels), 3.4), squeeze=False)
     for ax, label in zip(axes[0], labels):
-        cells = _cells(result, fields[f"d50_mm_rev_{label}"], ax, clim)
+        cells = draw_cells(result.kinematics, fields[f"d50_mm_rev_{label}"], ax, clim)
         ax.set_title(f"{label} rev")
         ax.set_xticks([])
         ax.set_yticks([])
@@ -139,7 +139,7 @@ def write_animation(result: MillResult, out: Path) -> Path:
     h = result.history
     clim = (0.0, max(float(np.percentile(h.frame_d50[0] * 1e3, 99)), 1.0))
     fig, ax = plt.subplots(figsize=(5, 4.2))
-    cells = _cells(result, h.frame_d50[0] * 1e3, ax, clim)
+    cells = draw_cells(result.kinematics, h.frame_d50[0] * 1e3, ax, clim)
     fig.colorbar(cells, ax=ax, label="d50 (mm)")
     title = ax.set_title("")
 
@@ -196,7 +196,7 @@ def write_segregation_map(result: MillResult, out: Path) -> Path:
     grad = np.column_stack([f["grad_pk_x"], f["grad_pk_y"]])
     drift = segregation_drift(grad, f["rho_b"], c.c0_per_s) * (1 - harmonic / largest)[:, None]
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4.5))
-    cells = _cells(result, f["kinetic_pressure"], ax, (0, float(np.percentile(f["kinetic_pressure"], 98))), "magma")
+    cells = draw_cells(result.kinematics, f["kinetic_pressure"], ax, (0, float(np.percentile(f["kinetic_pressure"], 98))), "magma")
     fig.colorbar(cells, ax=ax, label="p_k (Pa)")
     every = max(1, kin.point_xy.shape[0] // 400)
     xy = kin.point_xy[::every]
@@ -204,7 +204,7 @@ def write_segregation_map(result: MillResult, out: Path) -> Path:
               scale=float(np.percentile(np.hypot(*drift.T), 90)) / 0.3)
     ax.set_title("û(s_max) = (1 − s̃/s_max) ∇p_k/(ρ_b c_o) over p_k")
     d50_mm = row_medians(final) * 1e3
-    cells2 = _cells(result, d50_mm, ax2, (0, max(float(np.percentile(d50_mm, 99)), 1.0)))
+    cells2 = draw_cells(result.kinematics, d50_mm, ax2, (0, max(float(np.percentile(d50_mm, 99)), 1.0)))
     fig.colorbar(cells2, ax=ax2, label="d50 (mm)")
     ax2.set_title("final d50")
     fig.tight_layout()

@@ -7,7 +7,11 @@ operator-split order:
   3. segregation + mixing as one combined swap pass (SPEC §3) on the same
      positions: the swap scheme keeps every swap probability ≤ p_max = 1/2
      by local sub-steps (per edge), or, with exact_substeps, takes the
-     closed-form limit of those sub-steps (one draw per pair).
+     closed-form limit of those sub-steps (one draw per pair). Sub-steps of
+     one pair cannot move a cell further than the neighbour it is paired
+     with, so where D Δt or û Δt spans several cells (the lab drums' flowing
+     layer) `swap_passes` > 1 runs that many passes of Δt/n per step, each on
+     the next matching of the edge colouring.
 A mechanism switched off is skipped entirely: no mixing, no D (P and γ̇ never
 read); no segregation, ∇p_k never read; no crushing, v' never read.
 
@@ -34,6 +38,7 @@ from hetmill.screening import d50, row_medians
 from hetmill.state import MillState
 
 TRACER_ROW = N_PROPERTIES  # carried row holding the tracer id (−1: none)
+COLOUR_ROW = N_PROPERTIES + 1  # carried row of a colour label, present when the initial state gives one
 
 
 @dataclass(frozen=True)
@@ -48,6 +53,7 @@ class MillConfig:
     scheme: str = "pair"                 # swap scheme of SPEC §3
     exact_substeps: bool = True          # pair scheme: closed-form limit of the sub-steps
     p_max: float = 0.5                   # largest swap probability per (sub-)step
+    swap_passes: int = 1                 # segregation + mixing passes per advection step, each Δt/n
     revolutions: float = 13.0            # used when no operating point is given
     throughput_t_per_h: float | None = None   # operating point: all three or none
     speed_rpm: float | None = None
@@ -75,6 +81,8 @@ class MillConfig:
             raise ValueError("mill: need 0 < feed_size_min_mm <= feed_size_max_mm")
         if not 0 < self.p_max <= 1:
             raise ValueError(f"mill: p_max must lie in (0, 1] (got {self.p_max})")
+        if not (isinstance(self.swap_passes, (int, np.integer)) and self.swap_passes >= 1):
+            raise ValueError(f"mill: swap_passes must be an integer of at least 1 (got {self.swap_passes!r})")
         CrushingParameters.from_dict(self.crushing_law)  # fail early on a bad key
 
     @classmethod
@@ -172,10 +180,20 @@ class MillSolver:
                                   p_max=config.p_max, **options)
                       if (config.segregation or config.mixing) else None)
 
-    def initial_state(self) -> MillState:
+    def initial_state(self, sizes: np.ndarray | None = None, colours: np.ndarray | None = None) -> MillState:
+        """The feed (log-uniform, SPEC §6), or the given sizes (N, M) m by point; colours
+        (N, M) by point, when given, ride along in carried row COLOUR_ROW."""
         c = self.config
-        state = MillState.feed(self.kin.streamline_start, c.M, (c.feed_size_min_mm * 1e-3, c.feed_size_max_mm * 1e-3),
-                               N_PROPERTIES + 1, c.seed)
+        n_carried = N_PROPERTIES + (1 if colours is None else 2)
+        if sizes is None:
+            state = MillState.feed(self.kin.streamline_start, c.M, (c.feed_size_min_mm * 1e-3, c.feed_size_max_mm * 1e-3),
+                                   n_carried, c.seed)
+        else:
+            state = MillState.from_sizes(self.kin.streamline_start, sizes, n_carried)
+        if colours is not None:
+            if np.shape(colours) != state.sizes.shape:
+                raise ValueError(f"initial colours have shape {np.shape(colours)}; expected {state.sizes.shape}")
+            state.carried[COLOUR_ROW] = colours  # slot i sits at point i before the first step
         if self.law is not None:
             self.law.initial_properties(state.sizes, state.carried)
         state.carried[TRACER_ROW] = -1.0
@@ -221,21 +239,28 @@ class MillSolver:
                                                self.fluctuating_velocity[state.point_of_slot()], self.kin.dt, n)
         if self.swaps is not None:
             slot_of_point = state.slot_of_point()
-            inputs = self.swap_inputs(state, slot_of_point)
-            if isinstance(self.swaps, PairScheme):
-                report = self.swaps.advance(state.sizes, state.carried, self.kin.dt, inputs, n, slot_of_point)
-                n_active = len(self.swaps.classes[self.swaps.active_class(n)])
-            else:  # the paper scheme works by point: gather, advance, scatter back
-                sizes, carried = state.sizes[slot_of_point], state.carried[:, slot_of_point]
-                report = self.swaps.advance(sizes, carried, self.kin.dt, inputs, n)
-                state.sizes[slot_of_point], state.carried[:, slot_of_point] = sizes, carried
-                n_active = state.sizes.shape[0]
-            history.swaps[n] = report.swaps
-            history.max_substeps[n] = report.max_substeps
-            history.mean_substeps[n] = report.mean_substeps
-            history.cell_substeps[n] = report.mean_substeps * n_active * self.config.M
+            passes = self.config.swap_passes
+            for p in range(passes):
+                self._swap_pass(state, history, slot_of_point, n, n * passes + p, passes)
         self._record(state, history)
         history.wall_s[n] = time.perf_counter() - began
+
+    def _swap_pass(self, state, history, slot_of_point, n, counter, passes):
+        """One pass of Δt/passes; counter (the step when passes = 1) keys its draws and matching."""
+        inputs = self.swap_inputs(state, slot_of_point)
+        dt = self.kin.dt / passes
+        if isinstance(self.swaps, PairScheme):
+            report = self.swaps.advance(state.sizes, state.carried, dt, inputs, counter, slot_of_point)
+            n_active = len(self.swaps.classes[self.swaps.active_class(counter)])
+        else:  # the paper scheme works by point: gather, advance, scatter back
+            sizes, carried = state.sizes[slot_of_point], state.carried[:, slot_of_point]
+            report = self.swaps.advance(sizes, carried, dt, inputs, counter)
+            state.sizes[slot_of_point], state.carried[:, slot_of_point] = sizes, carried
+            n_active = state.sizes.shape[0]
+        history.swaps[n] += report.swaps
+        history.max_substeps[n] = max(history.max_substeps[n], report.max_substeps)
+        history.mean_substeps[n] += report.mean_substeps / passes
+        history.cell_substeps[n] += report.mean_substeps * n_active * self.config.M
 
     def _record(self, state: MillState, h: MillHistory) -> None:
         n = state.step

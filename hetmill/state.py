@@ -54,6 +54,17 @@ class MillState:
         carried = np.zeros((n_carried, n, M))
         return cls(sizes, carried, np.zeros(start.size - 1, dtype=np.int64), start)
 
+    @classmethod
+    def from_sizes(cls, streamline_start, sizes, n_carried: int) -> "MillState":
+        """A state holding the given sizes (N, M) m, slot i at point i; carried rows zero."""
+        start = np.asarray(streamline_start, dtype=np.int64)
+        sizes = np.array(sizes, dtype=np.float64, order="C")
+        if sizes.ndim != 2 or sizes.shape[0] != start[-1] or sizes.shape[1] < 1:
+            raise ValueError(f"initial sizes have shape {sizes.shape}; expected ({int(start[-1])}, M >= 1)")
+        if not np.all(np.isfinite(sizes)) or np.any(sizes <= 0):
+            raise ValueError("initial sizes must be finite and positive")
+        return cls(sizes, np.zeros((n_carried,) + sizes.shape), np.zeros(start.size - 1, dtype=np.int64), start)
+
     @property
     def ring_lengths(self) -> np.ndarray:
         return np.diff(self.streamline_start)

@@ -165,6 +165,7 @@ properties:
       scheme: {enum: [pair, paper], description: swap scheme of SPEC section 3}
       exact_substeps: {type: boolean, description: "pair scheme: closed-form limit of the sub-steps (one draw per pair)"}
       p_max: {type: number, exclusiveMinimum: 0, maximum: 1, description: largest swap probability per sub-step}
+      swap_passes: {type: integer, minimum: 1, maximum: 10000, description: "segregation + mixing passes per advection step, each of dt/n (the lab drums' flowing layer needs several)"}
       revolutions: {type: number, exclusiveMinimum: 0, maximum: 1000, description: revolutions when no operating point is given}
       throughput_t_per_h: {type: number, exclusiveMinimum: 0, description: "operating point: throughput (t/h)"}
       speed_rpm: {type: number, exclusiveMinimum: 0, description: "operating point: mill speed (rpm)"}
@@ -204,3 +205,51 @@ properties:
       properties:
         source: {type: string, description: "a mill under `mills:` (DEM -> fields -> kinematics)"}
         target: {enum: [final, paper], description: "final: built by `snakemake`; paper: by `snakemake paper`"}
+  lab_scenes:
+    description: lab drums without crushing (paper section 4, Appendix A; hetmill.lab_drums, docs/lab_drums.md)
+    type: object
+    additionalProperties: false
+    properties:
+      seeds: {type: array, minItems: 1, items: {type: integer, minimum: 0}, description: seeds of the final-target runs and the sweeps (the paper_M runs use the first)}
+      sample_bins: {type: integer, minimum: 2, maximum: 200, description: "index samples: squares of side (drum diameter) / sample_bins"}
+      index_per_revolution: {type: integer, minimum: 1, maximum: 1000, description: index samples per revolution}
+      mixing:
+        type: object
+        additionalProperties: false
+        required: [drum]
+        properties: &lab_scene_common
+          drum: {type: string, description: "a drum under `lab_drums:` (its analytic kinematics)"}
+          M: {type: array, minItems: 1, items: {type: integer, minimum: 1, maximum: 100}, description: heterarchical cells per point of the final-target runs (at most 100)}
+          paper_M: {type: array, items: {type: integer, minimum: 1, maximum: 100000}, description: further M of `snakemake paper` (first seed)}
+          seeds: {type: array, minItems: 1, items: {type: integer, minimum: 0}, description: overrides lab_scenes.seeds for this scene}
+          revolutions: {type: number, exclusiveMinimum: 0, maximum: 1000, description: revolutions of every run}
+          output_revolutions: {type: array, items: {type: number, minimum: 0}, description: revolutions of the states drawn (Fig. 9)}
+          mixing_l: {type: number, exclusiveMinimum: 0, description: l of Eq. 9 (dimensionless)}
+          c0_per_s: {type: number, exclusiveMinimum: 0, description: c_o of Eq. 6 (1/s)}
+          sizes_mm: {type: array, minItems: 2, maxItems: 2, items: {type: number, exclusiveMinimum: 0}, description: "segregation: small and large grain size (mm), equal volumes"}
+          swap_passes:
+            description: "swap passes per advection step, each of dt/n; auto: enough for pass_quantile of the edges' swap bounds (at most max_swap_passes)"
+            oneOf: [{type: integer, minimum: 1, maximum: 10000}, {const: auto}]
+          pass_quantile: {type: number, exclusiveMinimum: 0, maximum: 1}
+          max_swap_passes: {type: integer, minimum: 1, maximum: 10000}
+          scheme: {enum: [pair, paper]}
+          p_max: {type: number, exclusiveMinimum: 0, maximum: 1}
+          sweep: {type: array, items: {type: number, exclusiveMinimum: 0}, description: "`snakemake paper`: l (mixing, Fig. A1) or c_o in 1/s (segregation, Fig. A2) values, every seed"}
+          sweep_M: {type: integer, minimum: 1, maximum: 100000, description: M of the sweep runs (default the first of M)}
+          calibration:
+            type: object
+            additionalProperties: false
+            required: [target, bracket]
+            properties:
+              target: {type: number, exclusiveMinimum: 0, description: "mixing: Lacey index after `revolutions`; segregation: revolutions to reach `fraction` of the final index"}
+              bracket: {type: array, minItems: 2, maxItems: 2, items: {type: number, exclusiveMinimum: 0}, description: lo and hi of l or c_o (1/s)}
+              fraction: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+              rel_tol: {type: number, exclusiveMinimum: 0}
+              max_evaluations: {type: integer, minimum: 2, maximum: 50}
+              M: {type: integer, minimum: 1}
+              revolutions: {type: number, exclusiveMinimum: 0, description: length of every calibration run (segregation - long enough for the final value)}
+      segregation:
+        type: object
+        additionalProperties: false
+        required: [drum]
+        properties: *lab_scene_common

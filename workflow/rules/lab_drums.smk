@@ -1,0 +1,188 @@
+# Lab drums without crushing (paper section 4, Appendix A; hetmill.lab_drums,
+# docs/lab_drums.md): the mixing and segregation scenes on the analytic kinematics of
+# `lab_drums:` (workflow/rules/kinematics.smk), no DEM. One folder per run,
+# <results>/lab_drums/<scene>_M<M>_<l|c0><value>_seed<seed>-<hash of its resolved
+# config and kinematics folder>; summaries over seeds, the sweeps and the calibrations
+# are built from those folders.
+from dataclasses import asdict
+
+from hetmill.lab_drums import scene_config
+
+LAB = config.get("lab_scenes", {})
+LAB_CONFIG_FILE = workflow.configfiles[-1] if workflow.configfiles else "config/config.yaml"
+LAB_DIR = f"{RESULTS}/lab_drums"
+LAB_PARAMETER = {"mixing": ("l", "mixing_l"), "segregation": ("c0", "c0_per_s")}
+LAB_RUN_OUTPUTS = ["index.csv", "states.npz", "states.vtp", "states.png", "summary.json", "run.json"]
+
+
+def _lab_section(scene):
+    section = LAB[scene]
+    if section["drum"] not in LAB_DRUMS:
+        raise ValueError(f"config lab_scenes.{scene}.drum: no drum '{section['drum']}' under 'lab_drums:' "
+                         f"(have {sorted(LAB_DRUMS)})")
+    return section
+
+
+def _lab_seeds(scene):
+    return _lab_section(scene).get("seeds", LAB.get("seeds", [1]))
+
+
+LAB_RUNS = {}  # run name -> (scene, overrides of scene_config)
+
+
+def lab_run(scene, M, seed, value=None):
+    """Name of one run (registered for the rule); value: l or c_o, default the scene's."""
+    tag, key = LAB_PARAMETER[scene]
+    value = float(_lab_section(scene)[key] if value is None else value)
+    name = f"{scene}_M{M}_{tag}{value:g}_seed{seed}"
+    LAB_RUNS[name] = (scene, {"M": int(M), "seed": int(seed), key: value})
+    return name
+
+
+def lab_kinematics(scene):
+    return f"{kinematics_folder_for_drum(_lab_section(scene)['drum'])}/kinematics.npz"
+
+
+def lab_folder(name):
+    scene, overrides = LAB_RUNS[name]
+    try:
+        resolved = asdict(scene_config(config, scene, **overrides))
+    except ValueError as error:
+        raise ValueError(f"config lab_scenes.{scene}: {error}") from None
+    kinematics = Path(lab_kinematics(scene)).parent.name
+    return f"{LAB_DIR}/{name}-{params_hash({'lab_drum': resolved, 'kinematics': kinematics})}"
+
+
+def lab_group(scene, M, value=None, seeds=None):
+    """Run folders of one (scene, M, value) over the seeds, and the group's name."""
+    names = [lab_run(scene, M, seed, value) for seed in (seeds or _lab_seeds(scene))]
+    return names[0].rsplit("_seed", 1)[0], [lab_folder(n) for n in names]
+
+
+LAB_GROUPS = {}  # group name -> run folders (mean over seeds)
+LAB_SWEEPS = {}  # scene -> run folders of the sweep
+if LAB:
+    for _scene in ("mixing", "segregation"):
+        if _scene not in LAB:
+            continue
+        _section = _lab_section(_scene)
+        for _M in _section.get("M", [1]):
+            _name, _folders = lab_group(_scene, _M)
+            LAB_GROUPS[_name] = _folders
+            FINAL_TARGETS.extend([f"{LAB_DIR}/summary/{_name}.csv", *[f"{f}/states.png" for f in _folders]])
+        for _M in _section.get("paper_M", []):
+            _name, _folders = lab_group(_scene, _M, seeds=_lab_seeds(_scene)[:1])
+            PAPER_TARGETS.extend(f"{f}/states.png" for f in _folders)
+        if _section.get("sweep"):
+            _sweep_M = _section.get("sweep_M", _section.get("M", [1])[0])
+            LAB_SWEEPS[_scene] = [f for v in _section["sweep"] for f in lab_group(_scene, _sweep_M, v)[1]]
+            PAPER_TARGETS.append(f"{LAB_DIR}/sweep/{_scene}.csv")
+        if _section.get("calibration"):
+            PAPER_TARGETS.append(f"{LAB_DIR}/calibration/{_scene}.json")
+
+
+def _lab_run_options(wildcards):
+    expected = Path(lab_folder(wildcards.run)).name.rsplit("-", 1)[1]
+    if wildcards.lhash != expected:
+        raise ValueError(f"lab drum folder hash {wildcards.lhash} does not match the config ({expected})")
+    scene, o = LAB_RUNS[wildcards.run]
+    value = f"--mixing-l {o['mixing_l']}" if scene == "mixing" else f"--c0 {o['c0_per_s']}"
+    return f"--scene {scene} --M {o['M']} --seed {o['seed']} {value}"
+
+
+rule lab_drum_run:
+    input:
+        kinematics=lambda wildcards: lab_kinematics(LAB_RUNS[wildcards.run][0]),
+    output:
+        expand(f"{LAB_DIR}/{{{{run}}}}-{{{{lhash}}}}/{{name}}", name=LAB_RUN_OUTPUTS),
+    wildcard_constraints:
+        run="|".join(LAB_RUNS) or "no_lab_run",
+        lhash=r"[0-9a-f]{8}",
+    params:
+        options=_lab_run_options,
+        config_file=LAB_CONFIG_FILE,
+        out=lambda wildcards, output: Path(output[0]).parent,
+    log:
+        f"{RESULTS}/logs/lab_drums/{{run}}-{{lhash}}.log",
+    benchmark:
+        f"{RESULTS}/benchmarks/lab_drums/{{run}}-{{lhash}}.tsv"
+    threads: lambda wildcards: 1 if LAB_RUNS[wildcards.run][1]["M"] <= 10 else 2
+    resources:
+        mem_mb=lambda wildcards: 1000 + 8 * LAB_RUNS[wildcards.run][1]["M"],
+        runtime=lambda wildcards: 20 + LAB_RUNS[wildcards.run][1]["M"] // 5,
+    shell:
+        "NUMBA_NUM_THREADS={threads} {PYTHON} -m hetmill lab-drum {params.config_file} {params.options} "
+        "--kinematics {input.kinematics} --out {params.out} --quiet > {log} 2>&1"
+
+
+rule lab_drum_summary:
+    input:
+        lambda wildcards: [f"{f}/index.csv" for f in LAB_GROUPS[wildcards.group]],
+    output:
+        table=f"{LAB_DIR}/summary/{{group}}.csv",
+        plot=f"{LAB_DIR}/summary/{{group}}.png",
+    wildcard_constraints:
+        group="|".join(LAB_GROUPS) or "no_lab_group",
+    params:
+        runs=lambda wildcards: " ".join(LAB_GROUPS[wildcards.group]),
+    log:
+        f"{RESULTS}/logs/lab_drums/summary_{{group}}.log",
+    benchmark:
+        f"{RESULTS}/benchmarks/lab_drums/summary_{{group}}.tsv"
+    threads: 1
+    resources:
+        mem_mb=500,
+        runtime=5,
+    shell:
+        "{PYTHON} -m hetmill lab-summary {params.runs} --table {output.table} --plot {output.plot} "
+        "--label '{wildcards.group}' > {log} 2>&1"
+
+
+rule lab_drum_sweep:
+    input:
+        runs=lambda wildcards: [f"{f}/summary.json" for f in LAB_SWEEPS[wildcards.scene]],
+        kinematics=lambda wildcards: lab_kinematics(wildcards.scene),
+    output:
+        table=f"{LAB_DIR}/sweep/{{scene}}.csv",
+        index_plot=f"{LAB_DIR}/sweep/{{scene}}_index.png",
+        states_plot=f"{LAB_DIR}/sweep/{{scene}}_states.png",
+    wildcard_constraints:
+        scene="mixing|segregation",
+    params:
+        runs=lambda wildcards: " ".join(LAB_SWEEPS[wildcards.scene]),
+        title=lambda wildcards: ("Fig. A1: mixing after 1 revolution against l" if wildcards.scene == "mixing"
+                                 else "Fig. A2: segregation against c_o"),
+    log:
+        f"{RESULTS}/logs/lab_drums/sweep_{{scene}}.log",
+    benchmark:
+        f"{RESULTS}/benchmarks/lab_drums/sweep_{{scene}}.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    shell:
+        "{PYTHON} -m hetmill lab-sweep {params.runs} --kinematics {input.kinematics} --table {output.table} "
+        "--index-plot {output.index_plot} --states-plot {output.states_plot} --title '{params.title}' > {log} 2>&1"
+
+
+rule lab_drum_calibration:
+    input:
+        kinematics=lambda wildcards: lab_kinematics(wildcards.scene),
+    output:
+        f"{LAB_DIR}/calibration/{{scene}}.json",
+    wildcard_constraints:
+        scene="mixing|segregation",
+    params:
+        config_file=LAB_CONFIG_FILE,
+        settings=lambda wildcards: str([LAB[wildcards.scene].get("calibration"), asdict(scene_config(config, wildcards.scene))]),  # a change re-runs it
+    log:
+        f"{RESULTS}/logs/lab_drums/calibration_{{scene}}.log",
+    benchmark:
+        f"{RESULTS}/benchmarks/lab_drums/calibration_{{scene}}.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=120,
+    shell:
+        "NUMBA_NUM_THREADS={threads} {PYTHON} -m hetmill calibrate {wildcards.scene} {params.config_file} "
+        "--kinematics {input.kinematics} --out {output} --quiet > {log} 2>&1"
