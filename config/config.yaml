@@ -167,7 +167,7 @@ lab_scenes:
     paper_M: [1000]
     revolutions: 1
     output_revolutions: [0.25, 0.5, 0.75, 1]
-    swap_passes: 8
+    swap_passes: 16           # fixed, so l is compared at one time step (docs/lab_drums.md: convergence)
     sweep: [0.1, 1, 10]
     calibration: {target: 0.8, bracket: [0.1, 100], M: 1}   # Lacey index after one revolution
   segregation:                # Table 2; Fig. 9 j-n, Fig. A2
@@ -175,9 +175,11 @@ lab_scenes:
     c0_per_s: 0.05
     sizes_mm: [1, 2]
     M: [10]
+    seeds: [1, 2, 3]
     paper_M: [1000]
-    revolutions: 8
+    revolutions: 4
     output_revolutions: [1, 2, 3, 4]
-    swap_passes: 16
+    swap_passes: auto         # 99 % of the edges' swap bounds at p_max, at most 16 passes
+    max_swap_passes: 16
     sweep: [1, 0.1, 0.05]
-    calibration: {target: 4, fraction: 0.9, bracket: [0.01, 2], M: 10, revolutions: 10}
+    calibration: {target: 4, fraction: 0.9, bracket: [0.3, 10], M: 10, revolutions: 12}

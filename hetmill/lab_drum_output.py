@@ -29,7 +29,7 @@ def _state_panel(ax, kin, scene, values, sizes_mm):
     if scene == "mixing":
         cells = draw_cells(kin, values, ax, (0.0, 1.0), BLUE_YELLOW)
     else:   # small grains yellow, as in Fig. 9 j–n
-        cells = draw_cells(kin, values * 1e3, ax, (sizes_mm[1], sizes_mm[0]), BLUE_YELLOW)
+        cells = draw_cells(kin, values * 1e3, ax, (sizes_mm[0], sizes_mm[1]), BLUE_YELLOW.reversed())
     ax.set_xticks([])
     ax.set_yticks([])
     return cells

@@ -14,6 +14,7 @@ import yaml
 from hetmill.cli import main
 from hetmill.kinematics.drum import DrumParameters, rolling_drum_fields
 from hetmill.kinematics.pipeline import run_kinematics
+from hetmill.lab_drum_output import write_run
 from hetmill.lab_drums import (BracketError, LabDrumConfig, bisect_log, initial_arrays, lacey_index,
                                revolutions_to_fraction, run_lab_drum, sample_ids, scene_config)
 from hetmill.solver import MillConfig, MillSolver
@@ -67,7 +68,7 @@ def test_mixing_index_grows_with_revolutions_and_with_l(mixing_kin):
     assert high.max() < 0.98    # mixed, not uniform
 
 
-def test_segregation_fills_the_core_with_small_grains(segregation_kin):
+def test_segregation_fills_the_core_with_small_grains(segregation_kin, tmp_path):
     result = run_lab_drum(segregation_kin, LabDrumConfig("segregation", M=10, c0_per_s=0.2, revolutions=2.0,
                                                          output_revolutions=(1.0, 2.0), **FAST))
     assert result.core_small_fraction[0] == pytest.approx(0.5, abs=0.05)
@@ -78,6 +79,10 @@ def test_segregation_fills_the_core_with_small_grains(segregation_kin):
     ring = np.repeat(np.arange(segregation_kin.n_streamlines), segregation_kin.streamline_n_points)
     mean_size = result.states[-1]
     assert mean_size[ring == ring.max()].mean() < mean_size[ring == 0].mean()
+    info = write_run(result, segregation_kin, tmp_path)
+    assert info["size_counts"][0] == info["size_counts"][1] == segregation_kin.point_xy.shape[0] * 10 // 2
+    assert info["core_small_fraction_final"] == result.core_small_fraction[-1]
+    assert (tmp_path / "states.png").is_file()
 
 
 def test_lacey_index_limits():
@@ -191,8 +196,8 @@ def test_snakemake_plans_the_lab_drums_without_dem(tmp_path):
                           cwd=REPO, capture_output=True, text=True, timeout=120)
     assert plan.returncode == 0, plan.stderr[-2000:]
     text = plan.stdout
-    n_seeds = len(config["lab_scenes"]["seeds"])
-    n_runs = sum(len(config["lab_scenes"][s]["M"]) for s in ("mixing", "segregation")) * n_seeds
+    lab = config["lab_scenes"]
+    n_runs = sum(len(lab[s]["M"]) * len(lab[s].get("seeds", lab["seeds"])) for s in ("mixing", "segregation"))
     assert text.count("rule lab_drum_run:") == n_runs
     assert "rule lab_drum_summary:" in text and "rule dem_run:" not in text
     assert "rule lab_drum_calibration:" not in text  # calibrations and sweeps are paper targets
