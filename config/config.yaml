@@ -176,7 +176,7 @@ lab_scenes:
     sizes_mm: [1, 2]
     M: [10]
     seeds: [1, 2, 3]
-    paper_M: [1000]
+    paper_M: [100]            # M = 1000 x 4 revolutions x 16 passes is ~20 CPU-minutes here (docs/lab_drums.md)
     revolutions: 4
     output_revolutions: [1, 2, 3, 4]
     swap_passes: auto         # 99 % of the edges' swap bounds at p_max, at most 16 passes

@@ -78,6 +78,9 @@ class LabDrumConfig:
             problems.append(f"sizes_mm must be two sizes, small then large, both positive (got {list(self.sizes_mm)})")
         if not (self.swap_passes == "auto" or (isinstance(self.swap_passes, (int, np.integer)) and self.swap_passes >= 1)):
             problems.append(f"swap_passes must be 'auto' or an integer of at least 1 (got {self.swap_passes!r})")
+        if self.scene == "mixing" and self.scheme != "pair":
+            # the paper scheme bins cells by size; one size = one bin, no gradient, no mixing
+            problems.append("the mixing scene needs the pair scheme (the paper scheme would bin the one size)")
         if self.swap_passes == "auto" and self.scheme != "pair":
             problems.append("swap_passes 'auto' needs the pair scheme")
         if not 0 < self.pass_quantile <= 1 or self.max_swap_passes < 1:

@@ -139,6 +139,7 @@ def test_swap_passes_split_the_step_and_conserve_cells(mixing_kin):
 def test_bad_input_is_a_clear_error(tmp_path, capsys, mixing_kin):
     for bad, message in [(dict(scene="stirring"), "scene"), (dict(scene="mixing", mixing_l=-1), "mixing_l"),
                          (dict(scene="mixing", swap_passes=0), "swap_passes"),
+                         (dict(scene="mixing", scheme="paper"), "pair scheme"),
                          (dict(scene="segregation", sizes_mm=(2, 1)), "sizes_mm"),
                          (dict(scene="mixing", output_revolutions=(2,)), "output_revolutions")]:
         with pytest.raises(ValueError, match=message):
