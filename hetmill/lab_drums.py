@@ -187,7 +187,7 @@ class LabDrumResult:
     extra: dict = field(default_factory=dict)
 
 
-def _index_and_state(kin, config, samples, core, sizes_by_point, colours_by_point):
+def _index_and_state(config, samples, core, sizes_by_point, colours_by_point):
     """(index, core small fraction, outer small fraction, per-point state value)."""
     if config.scene == "mixing":
         colour = colours_by_point.mean(axis=1)
@@ -220,8 +220,8 @@ def run_lab_drum(kin: KinematicsResult, config: LabDrumConfig, progress: bool = 
 
     def observe():
         colour_rows = state.at_points(state.carried[COLOUR_ROW]) if config.scene == "mixing" else None
-        index, core_small, outer_small, value = _index_and_state(kin, config, samples, core,
-                                                                 state.at_points(state.sizes), colour_rows)
+        index, core_small, outer_small, value = _index_and_state(config, samples, core, state.at_points(state.sizes),
+                                                                 colour_rows)
         if state.step in index_steps:
             rows.append((state.step / per_revolution, index, core_small, outer_small))
         if state.step in state_steps:
