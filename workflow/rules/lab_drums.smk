@@ -4,6 +4,7 @@
 # <results>/lab_drums/<scene>_M<M>_<l|c0><value>_seed<seed>-<hash of its resolved
 # config and kinematics folder>; summaries over seeds, the sweeps and the calibrations
 # are built from those folders.
+import re
 from dataclasses import asdict
 
 from hetmill.lab_drums import scene_config
@@ -96,7 +97,7 @@ rule lab_drum_run:
     output:
         expand(f"{LAB_DIR}/{{{{run}}}}-{{{{lhash}}}}/{{name}}", name=LAB_RUN_OUTPUTS),
     wildcard_constraints:
-        run="|".join(LAB_RUNS) or "no_lab_run",
+        run="|".join(map(re.escape, LAB_RUNS)) or "no_lab_run",
         lhash=r"[0-9a-f]{8}",
     params:
         options=_lab_run_options,
@@ -122,7 +123,7 @@ rule lab_drum_summary:
         table=f"{LAB_DIR}/summary/{{group}}.csv",
         plot=f"{LAB_DIR}/summary/{{group}}.png",
     wildcard_constraints:
-        group="|".join(LAB_GROUPS) or "no_lab_group",
+        group="|".join(map(re.escape, LAB_GROUPS)) or "no_lab_group",
     params:
         runs=lambda wildcards: " ".join(LAB_GROUPS[wildcards.group]),
     log:
