@@ -1,17 +1,18 @@
 # The two commands of the README. Both install whatever is missing on a fresh
-# machine: LIGGGHTS from Debian (apt-get) and the pinned Python packages in .venv.
+# machine: LIGGGHTS from Debian (apt-get) and the pinned Python packages in .venv;
+# `make test` also installs SLURM and munge (tests/test_slurm.py starts a one-node cluster).
 VENV   := .venv
 PY     := $(VENV)/bin/python
 # Numba's TBB layer left finished processes spinning at exit here; workqueue does not.
 export NUMBA_THREADING_LAYER ?= workqueue
 STAMP  := $(VENV)/.requirements-installed
 
-.PHONY: run test deps liggghts clean
+.PHONY: run test deps liggghts slurm clean
 
 run: deps liggghts
 	$(VENV)/bin/snakemake --cores 2
 
-test: deps liggghts
+test: deps liggghts slurm
 	$(PY) -m pytest -q
 
 deps: $(STAMP)
@@ -26,6 +27,13 @@ liggghts:
 	@if ! command -v liggghts >/dev/null 2>&1 || ! command -v mpirun >/dev/null 2>&1; then \
 		echo "installing LIGGGHTS from Debian"; \
 		apt-get update -qq && apt-get install -y -qq --no-install-recommends liggghts openmpi-bin; \
+	fi
+
+# Only the packages: their daemons are started (and stopped) by tests/test_slurm.py.
+slurm:
+	@if ! command -v slurmctld >/dev/null 2>&1 || ! command -v slurmd >/dev/null 2>&1 || ! command -v munged >/dev/null 2>&1; then \
+		echo "installing SLURM and munge from Debian"; \
+		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends slurm-wlm munge; \
 	fi
 
 clean:
