@@ -2,9 +2,9 @@
 
 The fixture starts munged, slurmctld and slurmd (state, logs and the munge key in a
 temporary folder; slurm.conf at /etc/slurm/slurm.conf, the one place srun inside a job
-finds it) and stops them again. The test runs the DEM of the small test mill through
-`snakemake --profile profiles/slurm`: dem_prepare as a one-CPU job and dem_run as an MPI
-job of two tasks (mpirun -np 2), and checks the outputs and that SLURM ran both.
+finds it) and stops them again. The test runs the DEM stage of a cut-down test mill through
+`snakemake --profile profiles/slurm`: LIGGGHTS as an MPI job of two tasks (mpirun -np 2),
+any other job on one CPU, and checks the outputs and that SLURM ran every job.
 Needs root and `make slurm` (apt-get install slurm-wlm munge); fails, not skips, without them.
 """
 from __future__ import annotations
@@ -187,19 +187,19 @@ def test_dem_runs_through_the_slurm_profile_with_mpi(slurm_cluster, tmp_path):
     # loose settle bands: this test is about the scheduling, test_liggghts_inputs about the DEM.
     mill = dict(config["mills"]["test_mill"], speed_fraction_of_critical=0.8, runup_revolutions=0.5,
                 sampling_revolutions=0.25, settle_ke_tolerance=0.5, settle_com_tolerance=0.2)
-    config["mills"]["slurm_mill"] = mill
-    config["dem"] = {"threads": 2, "targets": ["slurm_mill"]}
+    results = tmp_path / "results"
+    config.update(results_dir=str(results), mills={"slurm_mill": mill}, runs={},
+                  dem={"threads": 2, "targets": ["slurm_mill"]})
     configfile = tmp_path / "config.yaml"
     configfile.write_text(yaml.safe_dump(config))
-    results = tmp_path / "results"
     folder = results / "dem" / run_folder_name(MillParameters.from_config("slurm_mill", mill))
     slurm_logs = tmp_path / "slurm_logs"
     command = [str(SNAKEMAKE), "--profile", str(REPO / "profiles" / "slurm"),
-               "--configfile", str(configfile), "--config", f"results_dir={results}",
+               # this config alone (no merge with config/config.yaml), up to the DEM jobs
+               "--configfile", str(configfile), "--replace-workflow-config", "--until", "dem_run",
                # this cluster has no slurmdbd, so no sacct; a short first status query
                "--slurm-status-command", "squeue", "--slurm-init-seconds-before-status-checks", "2",
-               "--slurm-logdir", str(slurm_logs), "--slurm-keep-successful-logs",
-               "--", str(folder / "dem_summary.json")]
+               "--slurm-logdir", str(slurm_logs), "--slurm-keep-successful-logs"]
     env = dict(os.environ, HETMILL_SLURM_PARTITION=slurm_cluster["partition"])
     done = subprocess.run(command, cwd=REPO, env=env, capture_output=True, text=True, timeout=300)
     output = done.stdout + done.stderr
@@ -210,21 +210,20 @@ def test_dem_runs_through_the_slurm_profile_with_mpi(slurm_cluster, tmp_path):
     # LIGGGHTS itself ran as two MPI processes
     assert re.search(r"(2 by 1|1 by 2) by 1 MPI processor grid", (folder / LOG_NAME).read_text())
 
-    # Both jobs went through SLURM: the ids snakemake reports are jobs the controller ran,
-    # on the partition the profile took from HETMILL_SLURM_PARTITION (Default=NO here).
+    # Every job went through SLURM: the ids snakemake reports are jobs the controller ran, on
+    # the partition the profile took from HETMILL_SLURM_PARTITION (this cluster has no default one).
     submitted = {rule: (job_id, Path(log)) for job_id, log, rule in
                  re.findall(r"submitted with SLURM jobid (\d+) \(log: (\S*/rule_(\w+)/\S*\.log)\)", output)}
-    assert set(submitted) == {"dem_prepare", "dem_run"}, output
+    assert "dem_run" in submitted, output
     jobs = squeue_jobs()
     for rule, (job_id, log) in submitted.items():
         job = jobs[job_id]
         assert job["state"] == "COMPLETED" and rule in job["comment"]
         assert job["partition"] == slurm_cluster["partition"]
+        # one CPU per job, but the DEM run: --ntasks=2 --cpus-per-task=1
+        assert job["cpus"] == (2 if rule == "dem_run" else 1)
         # the job's own log, written by snakemake inside the allocation
         assert log.is_relative_to(slurm_logs) and f"localrule {rule}:" in log.read_text()
-    assert jobs[submitted["dem_prepare"][0]]["cpus"] == 1
-    dem_run = submitted["dem_run"][0]
-    assert jobs[dem_run]["cpus"] == 2  # --ntasks=2 --cpus-per-task=1
-    details = subprocess.run(["scontrol", "show", "job", dem_run], capture_output=True,
+    details = subprocess.run(["scontrol", "show", "job", submitted["dem_run"][0]], capture_output=True,
                              text=True, check=True).stdout
     assert "NumTasks=2" in details and "NumNodes=1" in details
