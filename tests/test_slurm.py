@@ -96,12 +96,18 @@ def claim_slurm_conf():
         pytest.fail(f"{SLURM_CONF}: another test cluster is running (pid {owner.group(1)})")
 
 
-def wait_for(condition, timeout_s: float, what: str, logs: list[Path]):
+def poll(condition, timeout_s: float) -> bool:
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         if condition():
-            return
+            return True
         time.sleep(0.25)
+    return False
+
+
+def wait_for(condition, timeout_s: float, what: str, logs: list[Path]):
+    if poll(condition, timeout_s):
+        return
     tails = "\n".join(f"--- {log}\n" + "\n".join(log.read_text(errors="replace").splitlines()[-15:])
                       for log in logs if log.exists())
     pytest.fail(f"SLURM test cluster: {what} not within {timeout_s:.0f} s\n{tails}")
@@ -157,11 +163,11 @@ def slurm_cluster(tmp_path_factory):
         wait_for(lambda: node_state() == "idle", 30, f"node {NODE} idle", logs)
         yield {"partition": PARTITION, "folder": folder, **hardware}
     finally:
-        if any(process.poll() is None for process in daemons[1:]):
+        if len(daemons) == 3 and all(process.poll() is None for process in daemons):
             # jobs left by a failed test: cancel them so that no slurmstepd outlives slurmd
             subprocess.run(["scancel", "--partition", PARTITION], capture_output=True)
-            wait_for(lambda: subprocess.run(["squeue", "-h", "-t", "PD,R,CG"], capture_output=True,
-                                            text=True).stdout.strip() == "", 30, "jobs cancelled", logs)
+            poll(lambda: subprocess.run(["squeue", "-h", "-t", "PD,R,CG"], capture_output=True,
+                                        text=True).stdout.strip() == "", 30)
         for process in reversed(daemons):
             stop(process)
         out.close()
