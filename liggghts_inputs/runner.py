@@ -89,7 +89,11 @@ def liggghts_command(threads: int, binary: str = "liggghts") -> list[str]:
 
 
 def _environment() -> dict:
-    env = dict(os.environ)
+    # LIGGGHTS runs on the CPUs of this node only (mpirun -np N, or one process). Inside a
+    # SLURM job (profiles/slurm) the job's variables would make Open MPI either take a lone
+    # process for one started by srun without PMI (MPI_Init fails) or look for an allocation
+    # that the executor plugin's job step has half removed (mpirun fails): drop them all.
+    env = {name: value for name, value in os.environ.items() if not name.startswith("SLURM_")}
     if hasattr(os, "geteuid") and os.geteuid() == 0:
         # Open MPI refuses to start as root without both variables.
         env.update(OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")

@@ -20,7 +20,8 @@ for _mill in DEM.get("targets", []):
 # LIGGGHTS under MPI: `dem.threads` > 1 runs `mpirun -np <threads>` (liggghts_inputs.runner).
 # On SLURM (profiles/slurm) such a run is an MPI job of the executor plugin: <threads> tasks
 # of one CPU on one node (sbatch --ntasks=<threads> --nodes=1 --cpus-per-task=1). A serial
-# run is an ordinary one-CPU job: the plugin refuses `mpi` with a single task.
+# run is an ordinary one-CPU job: the plugin refuses `mpi` with a single task. The runner
+# starts LIGGGHTS without the job's SLURM variables, so mpirun uses the node it is on.
 DEM_THREADS = DEM.get("threads", 1)
 DEM_MPI_RESOURCES = (dict(mpi="mpirun", tasks=DEM_THREADS, nodes=1, cpus_per_task=1)
                      if DEM_THREADS > 1 else {})
@@ -74,12 +75,7 @@ rule dem_run:
         mem_mb=2000,
         runtime=30,
         **DEM_MPI_RESOURCES,
-    # `env -u`: inside a SLURM job the plugin's job step keeps SLURM_JOB_ID but drops
-    # SLURM_NODELIST and SLURM_TASKS_PER_NODE, and Open MPI's mpirun, seeing a job id, then
-    # fails to read the allocation. Without the id it starts its processes on the node the
-    # job was given (nodes=1). Outside SLURM both variables are unset anyway.
     shell:
-        "env -u SLURM_JOB_ID -u SLURM_JOBID "
         "{PYTHON} -m liggghts_inputs run {params.folder} --threads {threads} > {log} 2>&1"
 
 
