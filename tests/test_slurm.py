@@ -4,7 +4,9 @@ The fixture starts munged, slurmctld and slurmd (state, logs and the munge key i
 temporary folder; slurm.conf at /etc/slurm/slurm.conf, the one place srun inside a job
 finds it) and stops them again. The test runs the DEM stage of a cut-down test mill through
 `snakemake --profile profiles/slurm`: LIGGGHTS as an MPI job of two tasks (mpirun -np 2),
-any other job on one CPU, and checks the outputs and that SLURM ran every job.
+any other job on one CPU, and checks the outputs and that SLURM ran every job. With
+config/ci.yaml present, the CI mill run goes through SLURM as well (serial DEM, fields,
+kinematics, solver) and a local re-run of its solver gives the same d50.
 Needs root and `make slurm` (apt-get install slurm-wlm munge); fails, not skips, without them.
 """
 from __future__ import annotations
@@ -189,10 +191,12 @@ def squeue_jobs() -> dict[str, dict]:
 def test_dem_runs_through_the_slurm_profile_with_mpi(slurm_cluster, tmp_path):
     assert slurm_cluster["cpus"] >= 2, "the MPI job asks for two tasks"
     config = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
-    # The test mill cut to 3/4 of a revolution (~11 000 steps, seconds on an idle machine);
-    # loose settle bands: this test is about the scheduling, test_liggghts_inputs about the DEM.
+    # The test mill cut to 3/4 of a revolution with a longer time step (~6 000 steps, seconds
+    # on an idle machine; two MPI processes on busy cores are many times slower) and loose
+    # settle bands: this test is about the scheduling, test_liggghts_inputs about the DEM.
     mill = dict(config["mills"]["test_mill"], speed_fraction_of_critical=0.8, runup_revolutions=0.5,
-                sampling_revolutions=0.25, settle_ke_tolerance=0.5, settle_com_tolerance=0.2)
+                sampling_revolutions=0.25, rayleigh_fraction=0.35, settle_ke_tolerance=0.5,
+                settle_com_tolerance=0.2)
     results = tmp_path / "results"
     config.update(results_dir=str(results), mills={"slurm_mill": mill}, runs={},
                   dem={"threads": 2, "targets": ["slurm_mill"]})
@@ -207,7 +211,7 @@ def test_dem_runs_through_the_slurm_profile_with_mpi(slurm_cluster, tmp_path):
                "--slurm-status-command", "squeue", "--slurm-init-seconds-before-status-checks", "2",
                "--slurm-logdir", str(slurm_logs), "--slurm-keep-successful-logs"]
     env = dict(os.environ, HETMILL_SLURM_PARTITION=slurm_cluster["partition"])
-    done = subprocess.run(command, cwd=REPO, env=env, capture_output=True, text=True, timeout=300)
+    done = subprocess.run(command, cwd=REPO, env=env, capture_output=True, text=True, timeout=900)
     output = done.stdout + done.stderr
     assert done.returncode == 0, output
 
@@ -233,3 +237,46 @@ def test_dem_runs_through_the_slurm_profile_with_mpi(slurm_cluster, tmp_path):
     details = subprocess.run(["scontrol", "show", "job", submitted["dem_run"][0]], capture_output=True,
                              text=True, check=True).stdout
     assert "NumTasks=2" in details and "NumNodes=1" in details
+
+
+CI_CONFIG = REPO / "config" / "ci.yaml"
+
+
+@pytest.mark.skipif(not CI_CONFIG.exists(), reason="needs config/ci.yaml (the pipeline's CI scenes)")
+def test_ci_run_through_slurm_gives_the_local_d50(slurm_cluster, tmp_path):
+    """The CI mill run and all it needs on SLURM; the same mill run again locally, on the same
+    DEM, fields and kinematics, with the same seed, gives the same final d50.
+    config/ci.yaml is merged into config/config.yaml here, not --replace-workflow-config:
+    Snakemake 9.13 does not pass that flag on to the jobs, which would then see another config."""
+    config = yaml.safe_load(CI_CONFIG.read_text())
+    config["results_dir"] = str(tmp_path / "results")
+    configfile = tmp_path / "ci.yaml"
+    configfile.write_text(yaml.safe_dump(config))
+    run = next(iter(config["runs"]))
+    dry = subprocess.run([str(SNAKEMAKE), "-n", "--configfile", str(configfile)], cwd=REPO,
+                         capture_output=True, text=True, timeout=300)
+    assert dry.returncode == 0, dry.stdout + dry.stderr
+    (summary_file,) = {Path(path) for path in re.findall(rf"(\S*/mill/{run}-[0-9a-f]{{8}}/summary\.json)", dry.stdout)}
+    target = ["--configfile", str(configfile), "--", str(summary_file)]
+    env = dict(os.environ, HETMILL_SLURM_PARTITION=slurm_cluster["partition"])
+    on_slurm = subprocess.run([str(SNAKEMAKE), "--profile", str(REPO / "profiles" / "slurm"),
+                               "--slurm-status-command", "squeue", "--slurm-init-seconds-before-status-checks", "2",
+                               "--slurm-logdir", str(tmp_path / "slurm_logs"), *target],
+                              cwd=REPO, env=env, capture_output=True, text=True, timeout=900)
+    output = on_slurm.stdout + on_slurm.stderr
+    assert on_slurm.returncode == 0, output[-4000:]
+    submitted = {rule: job_id for job_id, rule in
+                 re.findall(r"submitted with SLURM jobid (\d+) \(log: \S*/rule_(\w+)/", output)}
+    assert {"dem_run", "mill_run"} <= set(submitted), output[-4000:]
+    jobs = squeue_jobs()
+    assert all(jobs[job_id]["state"] == "COMPLETED" for job_id in submitted.values())
+    slurm_summary = json.loads(summary_file.read_text())
+
+    local = subprocess.run([str(SNAKEMAKE), "--cores", "2", "--forcerun", "mill_run", *target],
+                           cwd=REPO, capture_output=True, text=True, timeout=900)
+    output = local.stdout + local.stderr
+    assert local.returncode == 0, output[-4000:]
+    assert re.findall(r"^(?:local)?rule (\w+):", output, flags=re.M) == ["mill_run"]  # nothing upstream re-ran
+    local_summary = json.loads(summary_file.read_text())
+    assert local_summary["d50_mm"] == slurm_summary["d50_mm"] > 0
+    assert local_summary["product_d50_mm"] == slurm_summary["product_d50_mm"]
