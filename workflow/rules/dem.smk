@@ -9,6 +9,16 @@
 include: "helpers/dem.smk"  # definitions
 
 
+# LIGGGHTS under MPI: `dem.threads` > 1 runs `mpirun -np <threads>` (liggghts_inputs.runner).
+# On SLURM (profiles/slurm) such a run is an MPI job of the executor plugin: <threads> tasks
+# of one CPU on one node (sbatch --ntasks=<threads> --nodes=1 --cpus-per-task=1). A serial
+# run is an ordinary one-CPU job: the plugin refuses `mpi` with a single task. The runner
+# starts LIGGGHTS without the job's SLURM variables, so mpirun uses the node it is on.
+DEM_THREADS = DEM.get("threads", 1)
+DEM_MPI_RESOURCES = (dict(mpi="mpirun", tasks=DEM_THREADS, nodes=1, cpus_per_task=1)
+                     if DEM_THREADS > 1 else {})
+
+
 wildcard_constraints:
     dem_run="|".join(DEM_RUNS) or "no-mills",
 
@@ -25,10 +35,11 @@ rule dem_run:
         f"{RESULTS}/logs/dem/{{dem_run}}.log",
     benchmark:
         f"{RESULTS}/benchmarks/dem/{{dem_run}}.tsv"
-    threads: DEM.get("threads", 1)
+    threads: DEM_THREADS
     resources:
         mem_mb=2000,
         runtime=30,
+        **DEM_MPI_RESOURCES,
     shell:
         "(python -m liggghts_inputs prepare --mill {params.mill} --params-json {params.mill_json:q} {output} && "
         "python -m liggghts_inputs run {output} --threads {threads} && "
