@@ -134,7 +134,7 @@ def pareto(table_csv: str):
                 ax.annotate(f"M={int(row['M'])}", (row["wall_time_s"], row["l1_error_mm"]), fontsize=6)
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.set_xlabel("wall time (s, 2 threads, shared machine)")
+        ax.set_xlabel("wall time (s, one thread, machine shared at load 8-14)")
         ax.set_ylabel("L1 error of mean size (mm)")
         ax.set_title(mechanism)
         ax.legend(fontsize=7)
