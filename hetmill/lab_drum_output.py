@@ -41,11 +41,12 @@ def _colour_label(scene, M):
     return "mean size (mm)"
 
 
-def states_figure(kin, scene, revolutions, states, title, png, sizes_mm=(1.0, 2.0), M=1):
-    fig, axes = plt.subplots(1, len(revolutions), figsize=(2.9 * len(revolutions) + 0.8, 2.9), squeeze=False)
-    for ax, r, values in zip(axes[0], revolutions, states):
+def states_figure(kin, scene, panel_titles, states, title, png, sizes_mm=(1.0, 2.0), M=1):
+    """One panel per state (e.g. per revolution, or per l / c_o of a sweep)."""
+    fig, axes = plt.subplots(1, len(panel_titles), figsize=(2.9 * len(panel_titles) + 0.8, 2.9), squeeze=False)
+    for ax, panel_title, values in zip(axes[0], panel_titles, states):
         cells = _state_panel(ax, kin, scene, values, sizes_mm)
-        ax.set_title(f"{r:g} rev", fontsize=9)
+        ax.set_title(panel_title, fontsize=9)
     fig.colorbar(cells, ax=axes[0].tolist(), label=_colour_label(scene, M), shrink=0.8)
     fig.suptitle(title, fontsize=9)
     fig.savefig(png, dpi=130, bbox_inches="tight")
@@ -71,7 +72,7 @@ def write_run(result: LabDrumResult, kin: KinematicsResult, out: Path, kinematic
     _add_cell_data(poly, {f"{value}_rev_{r:g}": s * scale for r, s in zip(result.state_revolutions, result.states)})
     _write(poly, out / "states.vtp")
     parameter = f"l = {c.mixing_l:g}" if c.scene == "mixing" else f"c_o = {c.c0_per_s:g} 1/s"
-    states_figure(kin, c.scene, result.state_revolutions, result.states,
+    states_figure(kin, c.scene, [f"{r:g} rev" for r in result.state_revolutions], result.states,
                   f"{c.scene} drum, {parameter}, M = {c.M}, seed {c.seed}", out / "states.png", c.sizes_mm, c.M)
     info = {"config": _jsonable(asdict(c)), "kinematics": str(kinematics_path), "n_points": int(kin.point_xy.shape[0]),
             "steps": result.steps, "swap_passes": result.swap_passes, **result.extra, "swaps": result.swaps,
@@ -165,12 +166,6 @@ def sweep_summary(groups: dict, kin: KinematicsResult, table_csv, index_png, sta
     ax.set_title(title, fontsize=9)
     fig.savefig(index_png, dpi=130)
     plt.close(fig)
-    fig, axes = plt.subplots(1, len(finals), figsize=(2.9 * len(finals) + 0.8, 2.9), squeeze=False)
-    for ax, value, values in zip(axes[0], groups, finals):
-        cells = _state_panel(ax, kin, scene, values, sizes_mm)
-        ax.set_title(f"{symbol} = {value:g}", fontsize=9)
-    fig.colorbar(cells, ax=axes[0].tolist(), label=_colour_label(scene, M), shrink=0.8)
-    fig.suptitle(title, fontsize=9)
-    fig.savefig(states_png, dpi=130, bbox_inches="tight")
-    plt.close(fig)
+    states_figure(kin, scene, [f"{symbol} = {value:g}" for value in groups], finals, title, states_png,
+                  sizes_mm, M)
     return table
