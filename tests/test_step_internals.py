@@ -82,8 +82,9 @@ def test_a_pass_on_slots_equals_the_pass_on_the_state_by_point(scheme_name, opti
 
 
 def test_swap_decision_short_cuts_agree_with_the_closed_form():
-    """_swapped decides most draws from Taylor bounds without the exp: on draws spread over
-    the band and pressed against the closed form's value, it must decide as u < P does."""
+    """_swapped decides most draws from bounds without the exp (Taylor for small x, p/x for
+    large): on draws spread over the band and pressed against the closed form's value, it
+    must decide as u < P does."""
     from numba import njit
 
     from hetmill.mechanisms.swaps.pair import _swapped
@@ -107,16 +108,17 @@ def test_swap_decision_short_cuts_agree_with_the_closed_form():
     rng = np.random.default_rng(5)
     n = 200_000
     a = rng.choice([0.0, 1.0], n) * 10.0 ** rng.uniform(-8, 0, n)
-    b = rng.choice([0.0, 1.0], n, p=[0.1, 0.9]) * 10.0 ** rng.uniform(-8, 0.5, n)
+    # up to x = p + back ≈ 100: the mill's dense pairs, decided by the band of p/x
+    b = rng.choice([0.0, 1.0], n, p=[0.1, 0.9]) * 10.0 ** rng.uniform(-8, 2, n)
     here, there = 10.0 ** rng.uniform(0, 3, n), 10.0 ** rng.uniform(0, 3, n)
     scale = np.where(rng.random(n) < 0.5, 1.0, 1.0 / rng.uniform(0.01, 0.3, n))
     drift = a * (there - here)
     forward, back = b + np.maximum(drift, 0.0), b - np.minimum(drift, 0.0)
     closed = closed_form(forward, back, scale)
-    # a third anywhere below the forward rate, a third within a few ulps of the closed form
+    # a third anywhere below 1.2 P, a third within a few ulps of the closed form, a third anywhere
     first, second, third = np.array_split(np.arange(n), 3)
     u = np.empty(n)
-    u[first] = rng.uniform(0, 1.2, first.size) * forward[first] * scale[first]
+    u[first] = rng.uniform(0, 1.2, first.size) * closed[first]
     u[second] = closed[second] * (1 + rng.uniform(-4e-16, 4e-16, second.size))
     u[third] = rng.random(third.size)
     u = np.minimum(u, np.nextafter(1.0, 0.0))

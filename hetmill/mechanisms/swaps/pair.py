@@ -32,6 +32,9 @@ N_CHUNKS = 64
 # per pair costs more than the rounding, which the bounds' margin covers)
 _SIXTH = 1.0 / 6.0
 _TWENTY_FOURTH = 1.0 / 24.0
+_THIRD = 1.0 / 3.0
+# From this x = p + back on, the band p/x (1 − 1/Σ_{n≤5} xⁿ/n!) to p/x is narrower than the Taylor one
+_RATIONAL_BAND_FROM = 1.5
 
 
 @njit(cache=True)
@@ -87,16 +90,27 @@ def _swapped(u, a, b, inverse_here, inverse_there, exact, acceptance_scale):
         else:
             back -= drift
     if exact and p > 0.0:
-        # P(swapped) = p (1 − e^−x)/x, x = p + back, lies between the Taylor sums
-        # 1 − x/2 + x²/6 − x³/24 and 1 − x/2 + x²/6 (and below 1) times p: a draw outside
-        # that band, with room for the rounding of the closed form (≤ a few ulps of p, or
-        # 1e-16 where 1 − e^−x cancels), is decided without the exp (outcome unchanged)
+        # P(swapped) = p (1 − e^−x)/x, x = p + back. A draw outside a band around it, with
+        # room for the rounding of the closed form (≤ a few ulps of p, or 1e-16 where
+        # 1 − e^−x cancels), is decided without the exp (outcome unchanged). The band:
         x = p + back
-        series = 1.0 - x * (0.5 - x * _SIXTH)
-        if u >= (p * min(1.0, series) * (1.0 + 1e-12) + 1e-15) * acceptance_scale:
-            return False
-        if u < (p * (series - x * x * x * _TWENTY_FOURTH) * (1.0 - 1e-12) - 1e-15) * acceptance_scale:
-            return True
+        if x < _RATIONAL_BAND_FROM:
+            # small x: the Taylor sums 1 − x/2 + x²/6 − x³/24 and 1 − x/2 + x²/6 (and 1) times p
+            series = 1.0 - x * (0.5 - x * _SIXTH)
+            if u >= (p * min(1.0, series) * (1.0 + 1e-12) + 1e-15) * acceptance_scale:
+                return False
+            if u < (p * (series - x * x * x * _TWENTY_FOURTH) * (1.0 - 1e-12) - 1e-15) * acceptance_scale:
+                return True
+        else:
+            # the mill's dense pairs (x of 1 to 100): share (1 − tail) and share = p/x, where
+            # tail ≥ e^−x is 1 over a partial sum of the series of e^x. The closed form's
+            # 1 − e^−x is at most 1 and rounding is monotone, so u ≥ share decides exactly.
+            share = p / x
+            if u >= share * acceptance_scale:
+                return False
+            tail = 1.0 / (1.0 + x * (1.0 + x * 0.5 * (1.0 + x * _THIRD * (1.0 + x * 0.25 * (1.0 + x * 0.2)))))
+            if u < (share * (1.0 - tail) * (1.0 - 1e-12) - 1e-15) * acceptance_scale:
+                return True
         p = p / x * (1.0 - np.exp(-x))
     return u < p * acceptance_scale
 
