@@ -80,37 +80,35 @@ def _all_edge_rates(edges, slot_of_point, harmonic, smallest, largest, diffusivi
 def _swapped(u, a, b, inverse_here, inverse_there, exact, acceptance_scale):
     """Whether a pair swaps, for its draw u: probability b + a (1/s_there − 1/s_here)
     when positive (the drift's other sign is the rate back), or in exact mode the
-    two-state chain's P(swapped) of those rates; divided by acceptance_scale."""
+    two-state chain's P(swapped) of those rates; divided by acceptance_scale.
+    Written with selects (max, |): the drift's sign and the outcome are random from pair
+    to pair, and a dense run of decisions would mispredict a branch on either."""
     p = b
     back = b
-    if a != 0.0:
+    if a != 0.0:  # the same for every pair of an edge
         drift = a * (inverse_there - inverse_here)
-        if drift > 0.0:
-            p += drift
-        else:
-            back -= drift
+        p = b + max(drift, 0.0)
+        back = b + max(-drift, 0.0)
     if exact and p > 0.0:
-        # P(swapped) = p (1 − e^−x)/x, x = p + back. A draw outside a band around it, with
-        # room for the rounding of the closed form (≤ a few ulps of p, or 1e-16 where
-        # 1 − e^−x cancels), is decided without the exp (outcome unchanged). The band:
+        # P(swapped) = p (1 − e^−x)/x, x = p + back. A draw outside a band [lower, upper)
+        # around it, with room for the rounding of the closed form (≤ a few ulps of p, or
+        # 1e-16 where 1 − e^−x cancels), is decided without the exp (outcome unchanged).
         x = p + back
         if x < _RATIONAL_BAND_FROM:
             # small x: the Taylor sums 1 − x/2 + x²/6 − x³/24 and 1 − x/2 + x²/6 (and 1) times p
             series = 1.0 - x * (0.5 - x * _SIXTH)
-            if u >= (p * min(1.0, series) * (1.0 + 1e-12) + 1e-15) * acceptance_scale:
-                return False
-            if u < (p * (series - x * x * x * _TWENTY_FOURTH) * (1.0 - 1e-12) - 1e-15) * acceptance_scale:
-                return True
+            upper = (p * min(1.0, series) * (1.0 + 1e-12) + 1e-15) * acceptance_scale
+            lower = (p * (series - x * x * x * _TWENTY_FOURTH) * (1.0 - 1e-12) - 1e-15) * acceptance_scale
         else:
             # the mill's dense pairs (x of 1 to 100): share (1 − tail) and share = p/x, where
             # tail ≥ e^−x is 1 over a partial sum of the series of e^x. The closed form's
             # 1 − e^−x is at most 1 and rounding is monotone, so u ≥ share decides exactly.
             share = p / x
-            if u >= share * acceptance_scale:
-                return False
+            upper = share * acceptance_scale
             tail = 1.0 / (1.0 + x * (1.0 + x * 0.5 * (1.0 + x * _THIRD * (1.0 + x * 0.25 * (1.0 + x * 0.2)))))
-            if u < (share * (1.0 - tail) * (1.0 - 1e-12) - 1e-15) * acceptance_scale:
-                return True
+            lower = (share * (1.0 - tail) * (1.0 - 1e-12) - 1e-15) * acceptance_scale
+        if (u >= upper) | (u < lower):  # nearly always: a branch that predicts well
+            return u < lower
         p = p / x * (1.0 - np.exp(-x))
     return u < p * acceptance_scale
 
