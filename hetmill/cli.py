@@ -230,6 +230,20 @@ def _calibrate(args) -> int:
     return 0
 
 
+def _collecting_verb(verbs, name: str, help: str, inputs: tuple[str, str], run, label: str | None = "--title"):
+    """A verb that collects the outputs of several runs into one table (--table, CSV) and
+    one plot (--plot); inputs: (name, help) of its positional list; label: the option
+    that titles the plot (None: none)."""
+    verb = verbs.add_parser(name, help=help)
+    verb.add_argument(inputs[0], nargs="+", help=inputs[1])
+    verb.add_argument("--table", required=True)
+    verb.add_argument("--plot", required=True)
+    if label is not None:
+        verb.add_argument(label, default="")
+    verb.set_defaults(run=run)
+    return verb
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="hetmill", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -260,11 +274,8 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--out", required=True, help="output folder")
     v.add_argument("--quiet", action="store_true", help="no progress line")
     v.set_defaults(run=_validate)
-    summary = verbs.add_parser("validation-summary", help="collect validation error rows into one table and plot")
-    summary.add_argument("errors", nargs="+", help="error.csv files of validation runs")
-    summary.add_argument("--table", required=True)
-    summary.add_argument("--plot", required=True)
-    summary.set_defaults(run=_validation_summary)
+    _collecting_verb(verbs, "validation-summary", "collect validation error rows into one table and plot",
+                     ("errors", "error.csv files of validation runs"), _validation_summary, label=None)
     mill = verbs.add_parser("mill", help="crushing + segregation + mixing along the streamlines of a mill (SPEC §4)")
     mill.add_argument("config", nargs="?",
                       help="YAML: mill_solver defaults and runs (the pipeline config), or one flat run")
@@ -278,19 +289,11 @@ def build_parser() -> argparse.ArgumentParser:
                                             "energy and work index")
     mill.add_argument("--quiet", action="store_true", help="no progress line")
     mill.set_defaults(run=_mill)
-    ensemble = verbs.add_parser("mill-ensemble", help="mean and spread of P80 and specific energy over seeds")
-    ensemble.add_argument("runs", nargs="+", help="mill run folders (engineering.csv, sieves.csv), one per seed")
-    ensemble.add_argument("--table", required=True)
-    ensemble.add_argument("--plot", required=True)
-    ensemble.add_argument("--title", default="")
-    ensemble.set_defaults(run=_mill_ensemble)
-    compare = verbs.add_parser("mill-compare", help="P80 and specific energy of several runs against one variable")
-    compare.add_argument("tables", nargs="+", help="engineering.csv of runs or ensemble.csv of ensembles")
+    _collecting_verb(verbs, "mill-ensemble", "mean and spread of P80 and specific energy over seeds",
+                     ("runs", "mill run folders (engineering.csv, sieves.csv), one per seed"), _mill_ensemble)
+    compare = _collecting_verb(verbs, "mill-compare", "P80 and specific energy of several runs against one variable",
+                               ("tables", "engineering.csv of runs or ensemble.csv of ensembles"), _mill_compare)
     compare.add_argument("--x", default="throughput_t_per_h", help="column to sort and plot against")
-    compare.add_argument("--table", required=True)
-    compare.add_argument("--plot", required=True)
-    compare.add_argument("--title", default="")
-    compare.set_defaults(run=_mill_compare)
     gallery = verbs.add_parser("gallery", help="one HTML page of a folder's PNG figures and JSON records (the report)")
     gallery.add_argument("folder")
     gallery.add_argument("--out", required=True)
@@ -312,12 +315,8 @@ def build_parser() -> argparse.ArgumentParser:
     lab.add_argument("--swap-passes", type=int, help="swap passes per advection step")
     lab.add_argument("--quiet", action="store_true")
     lab.set_defaults(run=_lab_drum)
-    summary = verbs.add_parser("lab-summary", help="mean and spread of a lab-drum index over seeds")
-    summary.add_argument("runs", nargs="+", help="lab-drum output folders (same scene and parameters)")
-    summary.add_argument("--table", required=True)
-    summary.add_argument("--plot", required=True)
-    summary.add_argument("--label", default="")
-    summary.set_defaults(run=_lab_summary)
+    _collecting_verb(verbs, "lab-summary", "mean and spread of a lab-drum index over seeds",
+                     ("runs", "lab-drum output folders (same scene and parameters)"), _lab_summary, label="--label")
     sweep = verbs.add_parser("lab-sweep", help="index and final states against l or c_o (paper Fig. A1, A2)")
     sweep.add_argument("runs", nargs="+", help="lab-drum output folders, grouped by their l or c_o")
     sweep.add_argument("--kinematics", required=True)
