@@ -169,13 +169,18 @@ runs:
   ag_all_three_M1000: {source: ag_mill, target: paper, M: 1000}
   # Continuous operation at the paper's operating point (600 t/h, 13.5 rpm, 10.5 t) over three
   # seeds, and at half and twice the throughput: the `ag_throughput` comparison (docs/engineering.md).
-  # M = 10: a run until steady is 150-300 revolutions (about 1 CPU s per revolution at M = 10).
+  # Pebble ports at the feed's top size: without them the rocks no load in this mill can break
+  # stay for ever and the hold-up never becomes steady (docs/engineering.md, "Stationary ages").
+  # M = 10: a run until steady is 70-400 revolutions (about 1 CPU s per revolution at M = 10).
   ag_continuous_600: {source: ag_mill, target: paper, group: ag_throughput, operation: continuous, M: 10, seeds: [1, 2, 3],
-                      throughput_t_per_h: 600, speed_rpm: 13.5, charge_mass_t: 10.5}
+                      throughput_t_per_h: 600, speed_rpm: 13.5, charge_mass_t: 10.5, max_revolutions: 600,
+                      pebble_port_mm: 250, pebble_port_open_fraction: 0.3}
   ag_continuous_300: {source: ag_mill, target: paper, group: ag_throughput, operation: continuous, M: 10,
-                      throughput_t_per_h: 300, speed_rpm: 13.5, charge_mass_t: 10.5}
+                      throughput_t_per_h: 300, speed_rpm: 13.5, charge_mass_t: 10.5, max_revolutions: 600,
+                      pebble_port_mm: 250, pebble_port_open_fraction: 0.3}
   ag_continuous_1200: {source: ag_mill, target: paper, group: ag_throughput, operation: continuous, M: 10,
-                       throughput_t_per_h: 1200, speed_rpm: 13.5, charge_mass_t: 10.5}
+                       throughput_t_per_h: 1200, speed_rpm: 13.5, charge_mass_t: 10.5, max_revolutions: 600,
+                       pebble_port_mm: 250, pebble_port_open_fraction: 0.3}
   # The limit where batch and continuous agree (docs/engineering.md): a size-blind discharge
   # (grate far above the feed, p = 1 for every size) against a batch run sampled every revolution.
   ag_continuous_600_open: {source: ag_mill, target: paper, operation: continuous, M: 10, grate_size_mm: 1.0e+6,
