@@ -124,6 +124,7 @@ class KineticCrushing:
         self.n_properties = self.shape.n_properties
         self.seed = int(seed)
         self._breaks = np.zeros(0, dtype=np.int64)  # breaks per slot of the last step
+        self._per_slot = np.zeros((3, 0))  # v', a_v v'^b_v and v'/n of every slot: filled anew every step
 
     def initial_properties(self, sizes: np.ndarray, out: np.ndarray) -> None:
         """Fill this law's rows of out (σ_c; ξ when quenched; D = 0 when damaging)."""
@@ -137,11 +138,15 @@ class KineticCrushing:
         """One step on every slot; fluctuating_speed (N,) m/s is v' where each slot
         currently sits. Returns the number of breaks."""
         p, shape = self.p, self.shape
-        v = np.ascontiguousarray(np.maximum(fluctuating_speed, 0.0))
-        speed_scale = p.impact_speed_coefficient * v ** p.impact_speed_exponent
         if self._breaks.shape[0] != sizes.shape[0]:
             self._breaks = np.zeros(sizes.shape[0], dtype=np.int64)
-        crush_step(sizes, carried, speed_scale, v / p.free_path_ratio, dt, step_key(self.seed, step, STREAM_CRUSH),
+            self._per_slot = np.zeros((3, sizes.shape[0]))
+        v, speed_scale, strike_rate = self._per_slot
+        np.maximum(fluctuating_speed, 0.0, out=v)
+        np.power(v, p.impact_speed_exponent, out=speed_scale)
+        speed_scale *= p.impact_speed_coefficient
+        np.divide(v, p.free_path_ratio, out=strike_rate)
+        crush_step(sizes, carried, speed_scale, strike_rate, dt, step_key(self.seed, step, STREAM_CRUSH),
                    p.rho_m, p.min_breakable_size, p.fragment_shape, p.fragment_scale, p.strength_reference,
                    p.reference_size, p.strength_modulus, p.velocity_modulus, shape.quenched_xi, shape.point_cushion,
                    p.protection_ratio if shape.point_cushion else np.inf,
