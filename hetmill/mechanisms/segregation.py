@@ -13,8 +13,11 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+# error_model="numpy": 1/s without the ZeroDivisionError test (sizes are > 0), as the swap
+# kernels that call these functions (hetmill/mechanisms/swaps/pair.py).
 
-@njit(cache=True)
+
+@njit(cache=True, error_model="numpy")
 def row_harmonic_span(sizes, i, inverse=None):
     """s̃ (Eq. 8), smallest and largest size of the cells in row i of sizes; with
     `inverse` (M,), also 1/s of every cell there (for a caller that needs them next)."""
@@ -33,7 +36,7 @@ def row_harmonic_span(sizes, i, inverse=None):
     return n_cells / inverse_sum, lo, hi
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def row_mean(sizes, i):
     """Arithmetic mean size s̄ of row i (the s̄ of Eq. 9)."""
     total = 0.0
@@ -42,7 +45,7 @@ def row_mean(sizes, i):
     return total / sizes.shape[1]
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, error_model="numpy")
 def point_size_statistics(sizes):
     """Per point (row): harmonic mean s̃ (Eq. 8), arithmetic mean s̄, min and max size."""
     n_points = sizes.shape[0]
@@ -56,7 +59,7 @@ def point_size_statistics(sizes):
     return harmonic, mean, smallest, largest
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, error_model="numpy")
 def point_mean_sizes(sizes, out):
     """out[i] = s̄ of row i: what mixing reads every step, without the rest of the statistics."""
     for i in prange(sizes.shape[0]):

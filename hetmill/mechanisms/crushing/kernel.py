@@ -24,6 +24,9 @@ from numba import njit, prange
 from hetmill.mechanisms.segregation import row_harmonic_span
 from hetmill.rng import uniform
 
+# error_model="numpy": divisions without the ZeroDivisionError test (the divisors are
+# sizes and Weibull shapes, > 0), as the swap kernels (hetmill/mechanisms/swaps/pair.py).
+
 STRENGTH = 0
 IMPACT_FACTOR = 1
 DAMAGE = 2
@@ -35,17 +38,17 @@ _NEGLIGIBLE_EXPONENT = 40.0
 N_CHUNKS = 64
 
 
-@njit(inline="always", cache=True)
+@njit(inline="always", cache=True, error_model="numpy")
 def weibull(u, shape, scale):
     return scale * (-np.log(1.0 - u)) ** (1.0 / shape)
 
 
-@njit(inline="always", cache=True)
+@njit(inline="always", cache=True, error_model="numpy")
 def strength_scale(s, sigma_ref, s_ref, w_s):
     return sigma_ref * (s / s_ref) ** (-3.0 / w_s)
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, error_model="numpy")
 def draw_properties(sizes, out, key, sigma_ref, s_ref, w_s, w_v, quenched_xi, damage):
     """σ_c of every cell, ξ when quenched, D = 0 when the law damages."""
     n_points, n_cells = sizes.shape
@@ -59,7 +62,7 @@ def draw_properties(sizes, out, key, sigma_ref, s_ref, w_s, w_v, quenched_xi, da
                 out[DAMAGE, i, z] = 0.0
 
 
-@njit(inline="always", cache=True)
+@njit(inline="always", cache=True, error_model="numpy")
 def cushion(s, s_n, protection_ratio):
     """χ = (2 s_n/(s + s_n))² (load shared over the (1 + s/s_n)²/4 times more contacts
     of a grain larger than its surroundings), 1 for s ≤ s_n, 0 beyond s > r_c s_n."""
@@ -68,7 +71,7 @@ def cushion(s, s_n, protection_ratio):
     return min(1.0, (2.0 * s_n / (s + s_n)) ** 2)
 
 
-@njit(inline="always", cache=True)
+@njit(inline="always", cache=True, error_model="numpy")
 def damage_increment(load_ratio, gamma):
     """Tavares–King D_n of one sub-critical impact of energy ratio e = σ/σ_eff < 1:
     the root of D = (2γ e / (2γ + 5 − 5 D))^(2γ/5), by fixed-point iteration from 0
@@ -86,7 +89,7 @@ def damage_increment(load_ratio, gamma):
     return min(1.0, d)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _crush_slot(sizes, carried, i, speed_scale, strike_rate, dt, key, rho_m, s_min, k, lam, sigma_ref, s_ref,
                 w_s, w_v, quenched_xi, point_cushion, protection_ratio, gamma, below_one):
     """One step of the law on slot i (see crush_step); returns its breaks."""
@@ -159,7 +162,7 @@ def _crush_slot(sizes, carried, i, speed_scale, strike_rate, dt, key, rho_m, s_m
     return breaks
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, error_model="numpy")
 def crush_step(sizes, carried, speed_scale, strike_rate, dt, key, rho_m, s_min, k, lam, sigma_ref, s_ref,
                w_s, w_v, quenched_xi, point_cushion, protection_ratio, gamma, breaks):
     """One step of the law on every slot. speed_scale[i] = a_v (v'/1 m/s)^b_v and

@@ -20,6 +20,10 @@ from hetmill.mechanisms.swaps.common import (MAX_SUBSTEPS, DiffusivityAtPoints, 
                                              _check_state, _check_substeps)
 from hetmill.rng import STREAM_PERMUTATION, STREAM_SWAP, mix64, step_key, uniform
 
+# The kernels compile with error_model="numpy": a float division is then one instruction,
+# without Python's ZeroDivisionError test and its branch (every divisor here is a size, a
+# rate sum or a bound, all > 0). The mill loop ran 7 % faster with it, bit-identical.
+
 # Below this per-pair bound the kernel jumps between candidate pairs with
 # geometric gaps (one log per candidate) instead of drawing for every pair.
 SKIP_BELOW = 0.3
@@ -37,7 +41,7 @@ _THIRD = 1.0 / 3.0
 _RATIONAL_BAND_FROM = 1.5
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _edge_rates(e, harmonic_i, harmonic_j, smallest_i, smallest_j, largest_i, largest_j, d_i, d_j,
                 segregation, mixing, l_over_v, normal_drift, l_over_dv, activation):
     """(a, b, bound) of edge e per unit time, divided by its activation probability:
@@ -58,7 +62,7 @@ def _edge_rates(e, harmonic_i, harmonic_j, smallest_i, smallest_j, largest_i, la
     return seg, mix, bound
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _all_edge_rates(edges, slot_of_point, harmonic, smallest, largest, diffusivity, segregation, mixing, l_over_v,
                     normal_drift, l_over_dv, activation):
     """_edge_rates of every edge, from the statistics of every slot (for Δt and
@@ -76,7 +80,7 @@ def _all_edge_rates(edges, slot_of_point, harmonic, smallest, largest, diffusivi
     return seg, mix, bound
 
 
-@njit(inline="always", cache=True)
+@njit(inline="always", cache=True, error_model="numpy")
 def _swapped(u, a, b, inverse_here, inverse_there, exact, acceptance_scale):
     """Whether a pair swaps, for its draw u: probability b + a (1/s_there − 1/s_here)
     when positive (the drift's other sign is the rate back), or in exact mode the
@@ -113,7 +117,7 @@ def _swapped(u, a, b, inverse_here, inverse_there, exact, acceptance_scale):
     return u < p * acceptance_scale
 
 
-@njit(inline="always", cache=True)
+@njit(inline="always", cache=True, error_model="numpy")
 def _exchange_if(sizes, carried, inverse, i, z, j, zp, swap):
     """Cell (i, z) ↔ cell (j, zp), with everything it carries and its 1/s, if swap; as
     selects, so a dense run of decisions (a third of the pairs swap, at random) has no
@@ -133,7 +137,7 @@ def _exchange_if(sizes, carried, inverse, i, z, j, zp, swap):
     inverse[1, zp] = here if swap else there
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _swap_edge(sizes, carried, i, j, e, a, b, bound, substeps, swap_key, permutation_key, permute, exact, partner,
                inverse):
     """The swap decisions of edge e between rows i and j; returns the number of swaps.
@@ -193,7 +197,7 @@ def _swap_edge(sizes, carried, i, j, e, a, b, bound, substeps, swap_key, permuta
     return swaps
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, error_model="numpy")
 def _pair_pass(sizes, carried, slot_of_point, edges, class_edges, diffusivity, segregation, mixing, l_over_v,
                normal_drift, l_over_dv, activation, dt, p_max, exact, permute, swap_key, permutation_key, partner,
                inverse, chunk_swaps, chunk_max_substeps, chunk_substeps):
