@@ -171,7 +171,7 @@ runs:
   # seeds, and at half and twice the throughput: the `ag_throughput` comparison (docs/engineering.md).
   # Pebble ports at the feed's top size: without them the rocks no load in this mill can break
   # stay for ever and the hold-up never becomes steady (docs/engineering.md, "Stationary ages").
-  # M = 10: a run until steady is 70-400 revolutions (about 1 CPU s per revolution at M = 10).
+  # M = 10: a run until steady is 70-430 revolutions (0.3-0.5 s per revolution at M = 10, idle).
   ag_continuous_600: {source: ag_mill, target: paper, group: ag_throughput, operation: continuous, M: 10, seeds: [1, 2, 3],
                       throughput_t_per_h: 600, speed_rpm: 13.5, charge_mass_t: 10.5, max_revolutions: 600,
                       pebble_port_mm: 250, pebble_port_open_fraction: 0.3}

@@ -24,8 +24,9 @@ from numba import njit, prange
 from hetmill.mechanisms.segregation import row_harmonic_span
 from hetmill.rng import uniform
 
-# error_model="numpy": divisions without the ZeroDivisionError test (the divisors are
-# sizes and Weibull shapes, > 0), as the swap kernels (hetmill/mechanisms/swaps/pair.py).
+# error_model="numpy": divisions without the ZeroDivisionError test (the divisors are sizes,
+# strengths, Weibull shapes and the load of a struck cell, all > 0), as the swap kernels
+# (hetmill/mechanisms/swaps/pair.py).
 
 STRENGTH = 0
 IMPACT_FACTOR = 1
