@@ -22,8 +22,8 @@ import numpy as np
 import pandas as pd
 
 from benchmarks.common import HERE, KINEMATICS_HELP, ag_kinematics, load_kinematics
-from hetmill.mechanisms.crushing.kernel import DAMAGE, IMPACT_FACTOR, STRENGTH
-from hetmill.solver import AGE_ROW, MillConfig, run_mill
+from hetmill.model.mechanisms.crushing.kernel import DAMAGE, IMPACT_FACTOR, STRENGTH
+from hetmill.model.solver import AGE_ROW, MillConfig, run_mill
 
 BASE = dict(M=10, operation="continuous", throughput_t_per_h=600.0, speed_rpm=13.5, charge_mass_t=10.5,
             output_revolutions=(0,))
@@ -35,7 +35,7 @@ CASES = [{}, {"pebble_port_mm": 100}, {"pebble_port_mm": 100, "pebble_port_open_
 
 def crushing_law(result):
     """The run's crushing law, built as the solver builds it."""
-    from hetmill.mechanisms.crushing import CrushingParameters, KineticCrushing
+    from hetmill.model.mechanisms.crushing import CrushingParameters, KineticCrushing
     return KineticCrushing(CrushingParameters.from_dict({"rho_m": result.kinematics.rho_m,
                                                          **result.config.crushing_law}), result.config.seed)
 

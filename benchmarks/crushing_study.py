@@ -44,14 +44,14 @@ KEY = ["law", "constants", "calibration", "mechanisms", "seed", "M", "revolution
 
 def law_order(default_law):
     """The default law first, the costly damage law last (a partial study has the rest)."""
-    from hetmill.mechanisms.crushing import LAWS
+    from hetmill.model.mechanisms.crushing import LAWS
 
     return sorted(LAWS, key=lambda law: (law != default_law, law == "damage", list(LAWS).index(law)))
 
 
 def runs(parts, revolutions, default_law, seeds=SEEDS, laws=None):
     """(key dict) of every run of the chosen parts, in the order they should run."""
-    from hetmill.mechanisms.crushing import LAWS, CrushingParameters
+    from hetmill.model.mechanisms.crushing import LAWS, CrushingParameters
 
     laws = [law for law in law_order(default_law) if not laws or law in laws]
     out = []
@@ -89,9 +89,9 @@ def one_run(kinematics_path, key):
     numba.set_num_threads(1)  # one thread per run: --jobs runs share the cores
 
     from hetmill.kinematics import KinematicsResult
-    from hetmill.mill_output import summary
-    from hetmill.screening import pass_probability, weighted_quantile
-    from hetmill.solver import MillConfig, run_mill
+    from hetmill.scenes.mill.output import summary
+    from hetmill.model.screening import pass_probability, weighted_quantile
+    from hetmill.model.solver import MillConfig, run_mill
 
     kin = KinematicsResult.load(kinematics_path)
     segregation, mixing = MECHANISMS[key["mechanisms"]]
@@ -131,8 +131,8 @@ def cost(kinematics_path, repeats=3, revolutions=1.0):
     import pandas as pd
 
     from hetmill.kinematics import KinematicsResult
-    from hetmill.mechanisms.crushing import LAWS
-    from hetmill.solver import MillConfig, run_mill
+    from hetmill.model.mechanisms.crushing import LAWS
+    from hetmill.model.solver import MillConfig, run_mill
 
     numba.set_num_threads(1)
     kin = KinematicsResult.load(kinematics_path)
@@ -281,7 +281,7 @@ def plot(table, path):
 
 
 def main(argv=None):
-    from hetmill.mechanisms.crushing import DEFAULT_MODEL
+    from hetmill.model.mechanisms.crushing import DEFAULT_MODEL
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--kinematics", help=KINEMATICS_HELP)

@@ -21,7 +21,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from hetmill.kinematics.pipeline import KinematicsResult  # noqa: E402
-from hetmill.lab_drums import LabDrumConfig, revolutions_to_fraction, run_lab_drum  # noqa: E402
+from hetmill.scenes.lab_drum.run import LabDrumConfig, revolutions_to_fraction, run_lab_drum  # noqa: E402
 
 HERE = Path(__file__).parent
 MIXING_PASSES = (1, 4, 16, 64, 128)

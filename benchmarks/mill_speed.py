@@ -51,8 +51,8 @@ N_POINTS_LINE = re.compile(r"steps=(\d+) wall_s=([0-9.]+)")
 LATTICE = """
 import json, time
 import numpy as np
-from hetmill.mechanisms.swaps import make_scheme
-from hetmill.validation import ValidationConfig, build_lattice, initial_sizes, swap_inputs
+from hetmill.model.mechanisms.swaps import make_scheme
+from hetmill.scenes.validation.run import ValidationConfig, build_lattice, initial_sizes, swap_inputs
 rows = []
 for mechanism in ("segregation", "mixing"):
     config = ValidationConfig(mechanism=mechanism, scheme="pair", M=100)

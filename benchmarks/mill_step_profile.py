@@ -34,26 +34,26 @@ from benchmarks.common import HERE, KINEMATICS_HELP, ag_kinematics, load_average
 # (module, attribute or Class.method) -> stage; names a revision lacks are skipped, so the
 # same table profiles the code before and after a change.
 STAGES = {
-    ("hetmill.mechanisms.crushing", "KineticCrushing.crush"): "crushing",
-    ("hetmill.mechanisms.crushing", "_crush"): "crushing",
-    ("hetmill.mechanisms.segregation", "point_size_statistics"): "point statistics",
-    ("hetmill.mechanisms.swaps", "_point_statistics"): "point statistics",
-    ("hetmill.mechanisms.mixing", "diffusivity"): "D of Eq. 9",
-    ("hetmill.mechanisms.swaps", "PairScheme.edge_rates"): "edge rates",
-    ("hetmill.mechanisms.swaps", "SwapInputs.__init__"): "edge rates",
-    ("hetmill.mechanisms.swaps", "PairScheme.active_class"): "pairing (class, partners)",
-    ("hetmill.mechanisms.swaps", "_pair_swap_class"): "swap kernel",
+    ("hetmill.model.mechanisms.crushing", "KineticCrushing.crush"): "crushing",
+    ("hetmill.model.mechanisms.crushing", "_crush"): "crushing",
+    ("hetmill.model.mechanisms.segregation", "point_size_statistics"): "point statistics",
+    ("hetmill.model.mechanisms.swaps", "_point_statistics"): "point statistics",
+    ("hetmill.model.mechanisms.mixing", "diffusivity"): "D of Eq. 9",
+    ("hetmill.model.mechanisms.swaps", "PairScheme.edge_rates"): "edge rates",
+    ("hetmill.model.mechanisms.swaps", "SwapInputs.__init__"): "edge rates",
+    ("hetmill.model.mechanisms.swaps", "PairScheme.active_class"): "pairing (class, partners)",
+    ("hetmill.model.mechanisms.swaps", "_pair_swap_class"): "swap kernel",
     # the fused pass: statistics and rates of the active edges' points inside the swap kernel
-    ("hetmill.mechanisms.swaps.pair", "_pair_pass"): "swap kernel",
-    ("hetmill.mechanisms.swaps.pair", "PairScheme.active_class"): "pairing (class, partners)",
-    ("hetmill.mechanisms.swaps.pair", "PairScheme._segregation_drift"): "edge rates",
-    ("hetmill.mechanisms.segregation", "point_mean_sizes"): "point statistics",
-    ("hetmill.mechanisms.mixing", "Diffusivity.__call__"): "D of Eq. 9",
-    ("hetmill.state", "MillState.advect"): "bookkeeping (advection, slots, record)",
-    ("hetmill.state", "MillState.point_of_slot"): "bookkeeping (advection, slots, record)",
-    ("hetmill.state", "MillState.slot_of_point"): "bookkeeping (advection, slots, record)",
-    ("hetmill.solver", "MillSolver._record"): "bookkeeping (advection, slots, record)",
-    ("hetmill.solver", "_tracer_slots"): "bookkeeping (advection, slots, record)",
+    ("hetmill.model.mechanisms.swaps.pair", "_pair_pass"): "swap kernel",
+    ("hetmill.model.mechanisms.swaps.pair", "PairScheme.active_class"): "pairing (class, partners)",
+    ("hetmill.model.mechanisms.swaps.pair", "PairScheme._segregation_drift"): "edge rates",
+    ("hetmill.model.mechanisms.segregation", "point_mean_sizes"): "point statistics",
+    ("hetmill.model.mechanisms.mixing", "Diffusivity.__call__"): "D of Eq. 9",
+    ("hetmill.model.state", "MillState.advect"): "bookkeeping (advection, slots, record)",
+    ("hetmill.model.state", "MillState.point_of_slot"): "bookkeeping (advection, slots, record)",
+    ("hetmill.model.state", "MillState.slot_of_point"): "bookkeeping (advection, slots, record)",
+    ("hetmill.model.solver", "MillSolver._record"): "bookkeeping (advection, slots, record)",
+    ("hetmill.model.solver", "_tracer_slots"): "bookkeeping (advection, slots, record)",
 }
 
 
@@ -110,7 +110,7 @@ class StageTimer:
 def profile_run(kin, M: int, revolutions: float) -> tuple[dict, float, int]:
     """(wall, CPU) s per step of each stage over the steps after the first; wall s of the
     set-up and first step."""
-    from hetmill.solver import MillConfig, MillSolver
+    from hetmill.model.solver import MillConfig, MillSolver
 
     timer = StageTimer()
     timer.install()

@@ -25,9 +25,9 @@ import pandas as pd  # noqa: E402
 HERE = Path(__file__).resolve().parent
 from hetmill.common.fields import load_fields  # noqa: E402
 from hetmill.kinematics import KinematicsResult, run_kinematics  # noqa: E402
-from hetmill.mill_output import SIZE_GRID_M, summary  # noqa: E402
-from hetmill.screening import cdf  # noqa: E402
-from hetmill.solver import MillConfig, run_mill  # noqa: E402
+from hetmill.scenes.mill.output import SIZE_GRID_M, summary  # noqa: E402
+from hetmill.model.screening import cdf  # noqa: E402
+from hetmill.model.solver import MillConfig, run_mill  # noqa: E402
 
 TABLE = HERE / "mill_study.csv"
 MECHANISMS = {"crush": (True, False, False), "crush+mix": (True, False, True),

@@ -28,8 +28,8 @@ import numpy as np
 import pandas as pd
 
 HERE = Path(__file__).resolve().parent
-from hetmill.mechanisms.swaps import make_scheme  # noqa: E402
-from hetmill.validation import ValidationConfig, build_lattice, initial_sizes, swap_inputs  # noqa: E402
+from hetmill.model.mechanisms.swaps import make_scheme  # noqa: E402
+from hetmill.scenes.validation.run import ValidationConfig, build_lattice, initial_sizes, swap_inputs  # noqa: E402
 
 STEPS = 40
 
@@ -68,8 +68,8 @@ _CPU_PER_STEP = """
 import json, sys, time
 import numba, numpy as np
 numba.set_num_threads(1)
-from hetmill.mechanisms.swaps import make_scheme
-from hetmill.validation import ValidationConfig, build_lattice, initial_sizes, swap_inputs
+from hetmill.model.mechanisms.swaps import make_scheme
+from hetmill.scenes.validation.run import ValidationConfig, build_lattice, initial_sizes, swap_inputs
 mechanism, scheme_name, M, steps = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
 config = ValidationConfig(mechanism=mechanism, scheme=scheme_name, M=M)
 graph = build_lattice(config)

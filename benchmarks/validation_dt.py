@@ -18,7 +18,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from benchmarks.common import HERE, cpu_and_wall, load_average  # noqa: E402
-from hetmill.validation import ValidationConfig, run_validation  # noqa: E402
+from hetmill.scenes.validation.run import ValidationConfig, run_validation  # noqa: E402
 
 P_MAX = {"pair": (0.5, 0.25, 0.1, 0.05), "paper": (0.5, 0.25, 0.1)}
 

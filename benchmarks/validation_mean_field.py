@@ -18,8 +18,8 @@ import numpy as np
 import pandas as pd
 
 HERE = Path(__file__).resolve().parent
-from hetmill.lattices import structured_lattice, voronoi_lattice  # noqa: E402
-from hetmill.validation import HeightProfile, ValidationConfig, exact_fraction  # noqa: E402
+from hetmill.scenes.validation.lattices import structured_lattice, voronoi_lattice  # noqa: E402
+from hetmill.scenes.validation.run import HeightProfile, ValidationConfig, exact_fraction  # noqa: E402
 
 DT = 0.02  # s; the stochastic runs take 0.75-0.9 s steps
 

@@ -113,7 +113,7 @@ lab_drums:
     n_streamlines: 15
     steps_per_revolution: 800
 
-# Mill stage (hetmill.solver, docs/mill.md): defaults of every run; Table 3 of the paper.
+# Mill stage (hetmill.model.solver, docs/mill.md): defaults of every run; Table 3 of the paper.
 mill_solver:
   M: 100                      # heterarchical cells per material point
   seed: 1
@@ -189,7 +189,7 @@ runs:
                       output_revolutions: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20,
                                            22, 24, 26, 28, 30, 33, 36, 40, 44, 48, 52, 56, 60, 65, 70, 75, 80]}
 
-# Lab drums without crushing (paper section 4, Appendix A; hetmill.lab_drums, docs/lab_drums.md):
+# Lab drums without crushing (paper section 4, Appendix A; hetmill.scenes.lab_drum.run, docs/lab_drums.md):
 # the solver on the analytic kinematics of lab_drums.<drum>. Final target: every M of `M` for
 # every seed; paper target: paper_M (first seed), the sweeps (every seed, M = sweep_M) and the
 # calibrations.

@@ -14,7 +14,7 @@ import sys
 
 def _validate(args) -> int:
     from hetmill.common.provenance import read_params
-    from hetmill.validation import ValidationConfig, run_validation, write_outputs
+    from hetmill.scenes.validation.run import ValidationConfig, run_validation, write_outputs
 
     if args.params is not None:   # the validation rule's case (mechanism, lattice, scheme, M, seed)
         config = ValidationConfig(**read_params(args.params, "validation"))
@@ -37,7 +37,7 @@ def _validate(args) -> int:
 def _validation_summary(args) -> int:
     import pandas as pd
 
-    from hetmill.plots import error_against_M_plot
+    from hetmill.scenes.plots import error_against_M_plot
 
     table = pd.concat([pd.read_csv(path) for path in args.errors], ignore_index=True)
     table = table.sort_values(["mechanism", "lattice", "scheme", "M", "seed"])
@@ -52,10 +52,10 @@ def _mill(args) -> int:
     from pathlib import Path
 
     from hetmill.kinematics.pipeline import KinematicsResult
-    from hetmill.mill_output import write_outputs
+    from hetmill.scenes.mill.output import write_outputs
     from hetmill.common.provenance import write_run_json
-    from hetmill.scenes.mill import load_run_config, read_run_params
-    from hetmill.solver import run_mill
+    from hetmill.scenes.mill.params import load_run_config, read_run_params
+    from hetmill.model.solver import run_mill
 
     if (args.config is None) == (args.params is None):
         raise ValueError("give either a config file or --params (not both)")
@@ -102,7 +102,7 @@ def mill_power_kw(path) -> float | None:
 
 
 def _mill_ensemble(args) -> int:
-    from hetmill.mill_compare import ensemble_summary
+    from hetmill.scenes.mill.compare import ensemble_summary
 
     table = ensemble_summary(args.runs, args.table, args.plot, args.title)
     print(table[["statistic", "run", "p80_mm", "specific_energy_kwh_t"]].to_string(index=False))
@@ -110,7 +110,7 @@ def _mill_ensemble(args) -> int:
 
 
 def _mill_compare(args) -> int:
-    from hetmill.mill_compare import group_summary
+    from hetmill.scenes.mill.compare import group_summary
 
     table = group_summary(args.tables, args.table, args.plot, args.x, args.title)
     print(table[[args.x, "p80_mm", "specific_energy_kwh_t", "members"]].to_string(index=False))
@@ -118,7 +118,7 @@ def _mill_compare(args) -> int:
 
 
 def _gallery(args) -> int:
-    from hetmill.report_gallery import write_gallery
+    from hetmill.scenes.report_gallery import write_gallery
 
     print(write_gallery(args.folder, args.out, args.title, args.description))
     return 0
@@ -128,12 +128,12 @@ def _lab_drum(args) -> int:
     from pathlib import Path
 
     from hetmill.kinematics.pipeline import KinematicsResult
-    from hetmill.lab_drum_output import write_run
+    from hetmill.scenes.lab_drum.output import write_run
     from dataclasses import replace
 
     from hetmill.common.provenance import write_run_json
-    from hetmill.lab_drums import run_lab_drum
-    from hetmill.scenes.lab_drum import load_scene_config, read_lab_drum_params
+    from hetmill.scenes.lab_drum.run import run_lab_drum
+    from hetmill.scenes.lab_drum.params import load_scene_config, read_lab_drum_params
 
     overrides = {k: v for k, v in dict(M=args.M, seed=args.seed, mixing_l=args.mixing_l, c0_per_s=args.c0,
                                        revolutions=args.revolutions, swap_passes=args.swap_passes).items()
@@ -161,7 +161,7 @@ def _lab_drum(args) -> int:
 
 
 def _lab_summary(args) -> int:
-    from hetmill.lab_drum_output import seed_summary
+    from hetmill.scenes.lab_drum.output import seed_summary
 
     table = seed_summary(args.runs, args.table, args.plot, args.label)
     print(table.iloc[[0, len(table) // 2, -1]].to_string(index=False))
@@ -173,7 +173,7 @@ def _lab_sweep(args) -> int:
     from pathlib import Path
 
     from hetmill.kinematics.pipeline import KinematicsResult
-    from hetmill.lab_drum_output import sweep_summary
+    from hetmill.scenes.lab_drum.output import sweep_summary
 
     groups = {}
     for folder in args.runs:
@@ -191,11 +191,11 @@ def _calibrate(args) -> int:
     from pathlib import Path
 
     from hetmill.kinematics.pipeline import KinematicsResult
-    from hetmill.lab_drums import calibrate
+    from hetmill.scenes.lab_drum.run import calibrate
     from dataclasses import replace
 
     from hetmill.common.provenance import read_params
-    from hetmill.scenes.lab_drum import load_scene_config, read_lab_drum_params
+    from hetmill.scenes.lab_drum.params import load_scene_config, read_lab_drum_params
 
     if (args.config is None) == (args.params is None):
         raise ValueError("give either a config file or --params (not both)")

@@ -90,14 +90,14 @@ def test_a_kernel_change_replans_fields_and_everything_after_but_no_dem(built):
 
 
 def test_a_mechanism_change_replans_the_mill_but_no_dem_fields_or_kinematics(built):
-    plan = changed_plan(built, "hetmill/mechanisms/crushing/kernel.py")
+    plan = changed_plan(built, "hetmill/model/mechanisms/crushing/kernel.py")
     for rule in ("dem_run", "coarse_grain", "kinematics_fields", "kinematics_drum"):
         assert rule not in plan, plan
     assert len(plan.get("mill_run", [])) == 1, plan
 
 
 def test_a_lab_drum_change_replans_no_mill_run(built):
-    plan = changed_plan(built, "hetmill/lab_drums.py")
+    plan = changed_plan(built, "hetmill/scenes/lab_drum/run.py")
     for rule in ("dem_run", "coarse_grain", "kinematics_fields", "kinematics_drum", "mill_run"):
         assert rule not in plan, plan
 
@@ -107,5 +107,5 @@ def test_each_stage_hashes_the_files_it_runs():
     assert REPO / "liggghts_inputs" / "in.mill.template" in source_closure("liggghts_inputs.__main__")
     assert REPO / "coarse_grain" / "kernel.py" not in source_closure("liggghts_inputs.__main__")
     assert REPO / "hetmill" / "mechanisms" / "crushing" / "kernel.py" not in source_closure("hetmill.kinematics.__main__")
-    assert REPO / "hetmill" / "mechanisms" / "crushing" / "kernel.py" in source_closure("hetmill.solver")
+    assert REPO / "hetmill" / "mechanisms" / "crushing" / "kernel.py" in source_closure("hetmill.model.solver")
     assert code_version("coarse_grain.cli") != code_version("hetmill.kinematics.__main__")

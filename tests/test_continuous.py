@@ -3,9 +3,9 @@ mass balance, steady state, residence time, determinism and checkpoints."""
 import numpy as np
 import pytest
 
-from hetmill.continuous import _select_discharge
-from hetmill.rng import step_key
-from hetmill.solver import AGE_ROW, MillConfig, run_mill
+from hetmill.model.continuous import _select_discharge
+from hetmill.model.rng import step_key
+from hetmill.model.solver import AGE_ROW, MillConfig, run_mill
 
 # synthetic mill: ω = 1 rad/s (9.549 rpm), 40 steps a revolution; 1 t of charge at 190 t/h
 # stays 18.9 s = 3 revolutions. Its crushing is too slow for a 50 mm grate at that rate (the
@@ -142,7 +142,7 @@ def test_a_starved_grate_is_counted_and_the_balance_still_holds(mill_kinematics,
     """At a 50 mm grate the synthetic mill cannot grind 1000 t/h below the aperture: the grate
     passes what it can, the shortfall is counted, feed still equals product + Δhold-up, and
     the outputs are written (P80 of an empty window is NaN, not an error)."""
-    from hetmill.mill_output import write_outputs
+    from hetmill.scenes.mill.output import write_outputs
 
     config = MillConfig(**{**CONTINUOUS, "grate_size_mm": 50.0, "throughput_t_per_h": 1000.0, "max_revolutions": 20,
                            "product_window_residence_times": 4})

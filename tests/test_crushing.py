@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from hetmill.mechanisms.crushing import (DAMAGE, IMPACT_FACTOR, LAWS, STRENGTH, CrushingParameters,
+from hetmill.model.mechanisms.crushing import (DAMAGE, IMPACT_FACTOR, LAWS, STRENGTH, CrushingParameters,
                                          KineticCrushing, make_law)
-from hetmill.mechanisms.crushing.kernel import damage_increment
+from hetmill.model.mechanisms.crushing.kernel import damage_increment
 
 P = CrushingParameters(model="quenched")
 
@@ -230,7 +230,7 @@ def test_same_result_with_one_and_two_threads(model):
 def test_swaps_move_every_carried_property_with_its_cell(model, mill_kinematics):
     """Segregation + mixing on the synthetic mill with this law's carried layout: every
     cell's (size, properties..., tracer) tuple is found unchanged after the swaps."""
-    from hetmill.solver import MillConfig, MillSolver
+    from hetmill.model.solver import MillConfig, MillSolver
 
     config = MillConfig(M=8, seed=3, crushing=False, c0_per_s=0.01, revolutions=1, output_revolutions=(0, 1),
                         n_tracers=4, crushing_law={"model": model})

@@ -1,12 +1,12 @@
 """Engineering quantities of a size distribution: √2 sieves, P80, sieve tables, Rosin–Rammler,
-specific energy and the operating work index (hetmill.engineering)."""
+specific energy and the operating work index (hetmill.model.engineering)."""
 import numpy as np
 import pandas as pd
 import pytest
 
-from hetmill.engineering import (operating_work_index, p_size_mm, percent_passing, rosin_rammler_fit,
+from hetmill.model.engineering import (operating_work_index, p_size_mm, percent_passing, rosin_rammler_fit,
                                  sieve_table, specific_energy_kwh_t, sqrt2_sieves_mm)
-from hetmill.screening import cdf
+from hetmill.model.screening import cdf
 
 
 def test_sqrt2_series_is_descending_by_root_two_through_1_mm():

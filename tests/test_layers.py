@@ -12,22 +12,26 @@ from hetmill.common.provenance import PACKAGES, module_name, project_imports
 
 REPO = Path(__file__).resolve().parents[1]
 
-# Lowest first. A module belongs to the layer of the longest prefix that names it.
+# Lowest first. A module belongs to the layer of the longest folder (package) that holds it:
+# the folders are the layers, and README.md's layout table names the same folders.
 LAYERS = [
-    ("contracts and utilities", ("hetmill", "hetmill.common")),
+    ("contracts and utilities", ("hetmill.common",)),
     ("DEM", ("liggghts_inputs",)),
     ("fields", ("coarse_grain",)),
     ("kinematics", ("hetmill.kinematics",)),
-    ("model", ("hetmill.rng", "hetmill.mechanisms", "hetmill.state", "hetmill.screening", "hetmill.solver",
-               "hetmill.lattices", "hetmill.engineering", "hetmill.continuous")),
-    ("scenes", ("hetmill.lab_drums", "hetmill.validation", "hetmill.scenes", "hetmill.mill_output",
-                "hetmill.lab_drum_output", "hetmill.plots", "hetmill.mill_compare", "hetmill.report_gallery")),
-    ("interfaces", ("hetmill.cli", "hetmill.__main__", "liggghts_inputs.__main__", "coarse_grain.__main__",
-                    "coarse_grain.cli", "hetmill.kinematics.__main__")),
+    ("model", ("hetmill.model",)),
+    ("scenes", ("hetmill.scenes",)),
+    ("interfaces", ()),
 ]
+# The interfaces are modules, not a folder: each package's command line, and hetmill's
+# top-level package (the public Python API).
+INTERFACES = ("hetmill", "hetmill.cli", "hetmill.__main__", "liggghts_inputs.__main__", "coarse_grain.__main__",
+              "coarse_grain.cli", "hetmill.kinematics.__main__")
 
 
 def layer_of(module: str) -> int:
+    if module in INTERFACES:
+        return len(LAYERS) - 1
     best, rank = -1, None
     for index, (_, prefixes) in enumerate(LAYERS):
         for prefix in prefixes:
@@ -82,9 +86,9 @@ def test_no_import_cycles():
 
 
 @pytest.mark.parametrize("source, expected", [
-    ("from hetmill.solver import MillConfig\n", "hetmill.solver"),
-    ("from ..mechanisms import mixing\n", "hetmill.mechanisms.mixing"),
-    ("def f():\n    import hetmill.lab_drums\n", "hetmill.lab_drums"),
+    ("from hetmill.model.solver import MillConfig\n", "hetmill.model.solver"),
+    ("from ..model.mechanisms import mixing\n", "hetmill.model.mechanisms.mixing"),
+    ("def f():\n    import hetmill.scenes.lab_drum.run\n", "hetmill.scenes.lab_drum.run"),
 ])
 def test_the_check_sees_an_upward_import(source, expected):
     """The parser finds absolute, relative and function-local imports (of a kinematics module here)."""
@@ -92,3 +96,20 @@ def test_the_check_sees_an_upward_import(source, expected):
     imports = project_imports(path, source)
     assert [name for name, _ in imports] == [expected]
     assert layer_of(expected) > layer_of(module_name(path))
+
+
+def test_the_readme_layout_table_names_exactly_the_layer_folders():
+    """Each folder of LAYERS is a row of README.md's layout table, and every package folder of
+    hetmill/ on disk is both: the table, the layers and the tree say the same."""
+    readme = (REPO / "README.md").read_text()
+    section = readme[readme.index("## Layout"):]
+    rows = [line for line in section.splitlines()[1:] if line.startswith("| `")]
+    named = {name.strip("`") for row in rows for name in row.split("|")[1].split(",") for name in [name.strip()]
+             if name.startswith("`")}
+    layer_folders = {prefix.replace(".", "/") + "/" for _, prefixes in LAYERS for prefix in prefixes}
+    packages_on_disk = {f"hetmill/{d.name}/" for d in (REPO / "hetmill").iterdir() if (d / "__init__.py").is_file()}
+    assert layer_folders <= named, f"layer folders missing from the README table: {sorted(layer_folders - named)}"
+    assert packages_on_disk == layer_folders - {"liggghts_inputs/", "coarse_grain/"}, (
+        f"hetmill packages {sorted(packages_on_disk)} against layer folders {sorted(layer_folders)}")
+    listed_code = {n for n in named if n.startswith(("hetmill/", "liggghts_inputs/", "coarse_grain/")) and n.endswith("/")}
+    assert listed_code == layer_folders, f"README table folders {sorted(listed_code)} against layers {sorted(layer_folders)}"

@@ -9,11 +9,11 @@ import yaml
 
 from hetmill.cli import main
 from hetmill.common.graph import CellGraph
-from hetmill.mechanisms.swaps import PairScheme, SwapInputs
-from hetmill.screening import cdf, d50, pass_probability
-from hetmill.scenes.mill import load_run_config
-from hetmill.solver import MillConfig, MillSolver, run_mill
-from hetmill.state import MillState
+from hetmill.model.mechanisms.swaps import PairScheme, SwapInputs
+from hetmill.model.screening import cdf, d50, pass_probability
+from hetmill.scenes.mill.params import load_run_config
+from hetmill.model.solver import MillConfig, MillSolver, run_mill
+from hetmill.model.state import MillState
 
 FAST = dict(M=16, output_revolutions=(0, 1, 3), revolutions=3, frames_per_revolution=2)
 
@@ -194,7 +194,7 @@ def test_cli_params_file_is_the_resolved_run_of_a_config(mill_kinematics, tmp_pa
     """What workflow/rules/mill.smk writes (params.json, read with --params) runs the same as the config file."""
     import json
 
-    from hetmill.scenes.mill import resolve_run
+    from hetmill.scenes.mill.params import resolve_run
 
     kin_file = mill_kinematics.save(tmp_path / "kinematics.npz")
     config = {"mill_solver": {"M": 6, "revolutions": 0.5, "output_revolutions": [0, 0.5], "n_tracers": 2},

@@ -15,10 +15,10 @@ import yaml
 
 from coarse_grain.fields import CoarseGrainParams
 from hetmill.kinematics.drum import DrumParameters
-from hetmill.lab_drums import LabDrumConfig
-from hetmill.mechanisms.crushing import CrushingParameters
-from hetmill.scenes.lab_drum import SHARED_KEYS, WORKFLOW_KEYS
-from hetmill.solver import MillConfig
+from hetmill.scenes.lab_drum.run import LabDrumConfig
+from hetmill.model.mechanisms.crushing import CrushingParameters
+from hetmill.scenes.lab_drum.params import SHARED_KEYS, WORKFLOW_KEYS
+from hetmill.model.solver import MillConfig
 
 REPO = Path(__file__).resolve().parents[1]
 SCHEMA = yaml.safe_load((REPO / "workflow" / "schemas" / "config.schema.yaml").read_text())

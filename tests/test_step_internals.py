@@ -7,10 +7,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hetmill.mechanisms.mixing import Diffusivity
-from hetmill.mechanisms.swaps import SwapInputs, make_scheme
-from hetmill.solver import MillConfig, MillSolver, _tracer_slots
-from hetmill.state import MillState
+from hetmill.model.mechanisms.mixing import Diffusivity
+from hetmill.model.mechanisms.swaps import SwapInputs, make_scheme
+from hetmill.model.solver import MillConfig, MillSolver, _tracer_slots
+from hetmill.model.state import MillState
 from hetmill.scenes.warmup import lattice_kinematics
 
 
@@ -87,7 +87,7 @@ def test_swap_decision_short_cuts_agree_with_the_closed_form():
     must decide as u < P does."""
     from numba import njit
 
-    from hetmill.mechanisms.swaps.pair import _swapped
+    from hetmill.model.mechanisms.swaps.pair import _swapped
 
     @njit
     def decisions(u, a, b, inverse_here, inverse_there, scale):

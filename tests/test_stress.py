@@ -21,9 +21,9 @@ from hypothesis import given, settings, strategies as st
 from hetmill.common.graph import CellGraph
 from hetmill.common.fields import GRID_ARRAYS, load_fields
 from hetmill.kinematics.drum import rigid_rotation_fields
-from hetmill.lattices import structured_lattice, voronoi_lattice
-from hetmill.mechanisms.swaps import PairScheme, PaperScheme, SwapInputs, make_scheme
-from hetmill.solver import MillConfig, MillSolver, run_mill
+from hetmill.scenes.validation.lattices import structured_lattice, voronoi_lattice
+from hetmill.model.mechanisms.swaps import PairScheme, PaperScheme, SwapInputs, make_scheme
+from hetmill.model.solver import MillConfig, MillSolver, run_mill
 from hetmill.common import stage_file
 from tests.conftest import synthetic_mill_kinematics
 
@@ -140,8 +140,8 @@ def _run_with_timeout(code: str, timeout_s: float):
 def test_a_step_far_above_the_critical_step_is_refused_not_looped():
     finished, output = _run_with_timeout("""
         import numpy as np
-        from hetmill.lattices import voronoi_lattice
-        from hetmill.mechanisms.swaps import SwapInputs, make_scheme
+        from hetmill.scenes.validation.lattices import voronoi_lattice
+        from hetmill.model.mechanisms.swaps import SwapInputs, make_scheme
         graph = voronoi_lattice(50, 0.1, 0.1, 2)
         sizes = np.exp(np.random.default_rng(1).uniform(np.log(1e-3), np.log(1e-1), (graph.n_cells, 8)))
         inputs = SwapInputs(rho_b=np.full(graph.n_cells, 1500.0), diffusivity=np.full(graph.n_cells, 1e6))

@@ -5,8 +5,8 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from hetmill.common.graph import CellGraph
-from hetmill.lattices import structured_lattice, voronoi_lattice
-from hetmill.mechanisms.swaps import PairScheme, PaperScheme, SwapInputs, make_scheme
+from hetmill.scenes.validation.lattices import structured_lattice, voronoi_lattice
+from hetmill.model.mechanisms.swaps import PairScheme, PaperScheme, SwapInputs, make_scheme
 
 RHO_B = 1500.0
 
@@ -249,7 +249,7 @@ def test_paper_scheme_expected_flux_is_the_stated_flux(edge, kind, mechanism):
 
 def _paper_rates(scheme, sizes, fields):
     """⟨f⟩ of every cell of the first two points toward their only face."""
-    from hetmill.mechanisms.swaps.paper import _cell_face_rates
+    from hetmill.model.mechanisms.swaps.paper import _cell_face_rates
 
     face_harmonic, _, _, drift, diffusivity, phi, grad = fields
     position = scheme.bin_positions(sizes)
@@ -312,7 +312,7 @@ def test_bad_inputs_are_named():
 def test_paper_rate_bound_covers_every_cell(seed, M, polydisperse, segregation, mixing):
     """The paper scheme skips the rates of cells whose draw is above the point's
     bound × Δt: that is exact only if no cell's Σ_k ⟨f_k⟩ exceeds the bound."""
-    from hetmill.mechanisms.swaps.paper import _cell_face_rates
+    from hetmill.model.mechanisms.swaps.paper import _cell_face_rates
 
     rng = np.random.default_rng(seed)
     graph = voronoi_lattice(40, 0.01, 0.01, seed)

@@ -31,7 +31,7 @@ FORMAT_VERSIONS = {
     "DEM summary": 1,      # liggghts_inputs.runner: dem_summary.json
     "fields": 1,           # coarse_grain.fields: fields.npz
     "kinematics": 1,       # hetmill.kinematics.pipeline: kinematics.npz
-    "mill checkpoint": 1,  # hetmill.state: checkpoint.npz
+    "mill checkpoint": 1,  # hetmill.model.state: checkpoint.npz
 }
 RECORD_KEY = "format_record"         # the JSON key holding the record
 

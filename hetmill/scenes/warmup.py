@@ -18,8 +18,8 @@ import time
 import numpy as np
 
 from hetmill.kinematics.pipeline import KinematicsResult
-from hetmill.lattices import structured_lattice
-from hetmill.solver import MillConfig, run_mill
+from hetmill.scenes.validation.lattices import structured_lattice
+from hetmill.model.solver import MillConfig, run_mill
 
 FIELDS = ("rho_b", "fluctuating_velocity", "grad_pk_x", "grad_pk_y", "shear_rate", "pressure")
 

@@ -118,8 +118,8 @@ def _check_scenes(values):
     longer than the largest rock, ...) and each run resolved into a MillConfig (output
     revolutions within the run, operating point, ...), named by file and line."""
     from liggghts_inputs.parameters import MillParameters
-    from hetmill.scenes.mill import resolve_run
-    from hetmill.solver import MillConfig
+    from hetmill.scenes.mill.params import resolve_run
+    from hetmill.model.solver import MillConfig
 
     for name, section in (values.get("mills") or {}).items():
         try:
@@ -210,9 +210,9 @@ def drop_benchmark_if_cached(rule_name):
 # liggghts_inputs.prepare.dem_params and coarse_grain.cli.fields_params.
 STAGE_CODE = {
     "kinematics": code_version("hetmill.kinematics.__main__"),
-    "mill": code_version("hetmill.scenes.mill", "hetmill.solver", "hetmill.mill_output"),
-    "lab_drum": code_version("hetmill.scenes.lab_drum", "hetmill.lab_drums", "hetmill.lab_drum_output"),
-    "validation": code_version("hetmill.validation", "hetmill.plots"),
+    "mill": code_version("hetmill.scenes.mill.params", "hetmill.model.solver", "hetmill.scenes.mill.output"),
+    "lab_drum": code_version("hetmill.scenes.lab_drum.params", "hetmill.scenes.lab_drum.run", "hetmill.scenes.lab_drum.output"),
+    "validation": code_version("hetmill.scenes.validation.run", "hetmill.scenes.plots"),
 }
 
 # How every rule hands a stage its parameters: the rule's `params.resolved` (canonical JSON of

@@ -1,4 +1,4 @@
-# Lab drums without crushing (paper section 4, Appendix A; hetmill.lab_drums,
+# Lab drums without crushing (paper section 4, Appendix A; hetmill.scenes.lab_drum.run,
 # docs/lab_drums.md): the mixing and segregation scenes on the analytic kinematics of
 # `lab_drums:` (workflow/rules/kinematics.smk), no DEM. One folder per run,
 # <results>/lab_drums/<scene>_M<M>_<l|c0><value>_seed<seed>-<hash of its resolved
@@ -8,7 +8,7 @@
 import re
 from dataclasses import asdict
 
-from hetmill.scenes.lab_drum import scene_config
+from hetmill.scenes.lab_drum.params import scene_config
 
 LAB = config.get("lab_scenes", {})
 LAB_DIR = f"{RESULTS}/lab_drums"

@@ -1,5 +1,5 @@
 # Mill stage: crushing + segregation + mixing along the streamlines of a mill's DEM
-# kinematics (hetmill.solver, docs/mill.md). One folder per run,
+# kinematics (hetmill.model.solver, docs/mill.md). One folder per run,
 # <results>/mill/<run>-<params_hash(resolved run config, kinematics folder, solver code)>,
 # so the DEM, fields and kinematics are re-used when only a solver parameter changes
 # (throughput, grate, operation, seed: docs/engineering.md). The rule writes the run's

@@ -1,5 +1,5 @@
 # One HTML page per DEM, fields and kinematics folder for `snakemake --report`
-# (hetmill.report_gallery): files found in one output folder all get that folder's id in the
+# (hetmill.scenes.report_gallery): files found in one output folder all get that folder's id in the
 # report, so each folder is shown as one page of its figures and JSON records.
 
 

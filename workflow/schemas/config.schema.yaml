@@ -142,7 +142,7 @@ properties:
       required: [diameter, speed_rpm, fill_fraction, repose_angle_deg, grain_size_mm, particle_density,
                  solid_fraction, layer_thickness_ratio, grid_cells]
   mill_solver:
-    description: defaults of every mill run (hetmill.solver.MillConfig, docs/mill.md)
+    description: defaults of every mill run (hetmill.model.solver.MillConfig, docs/mill.md)
     $ref: "#/$defs/mill_solver_keys"
     unevaluatedProperties: false
   runs:
@@ -159,7 +159,7 @@ properties:
         seeds: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 0}, description: "an ensemble: one run <run>_seed<s> per seed, and their mean and spread"}
         group: {type: string, description: "runs of one group are compared in one table and plot (P80 and specific energy against throughput)"}
   lab_scenes:
-    description: lab drums without crushing (paper section 4, Appendix A; hetmill.lab_drums, docs/lab_drums.md)
+    description: lab drums without crushing (paper section 4, Appendix A; hetmill.scenes.lab_drum.run, docs/lab_drums.md)
     type: object
     additionalProperties: false
     properties:
@@ -208,7 +208,7 @@ properties:
         properties: *lab_scene_common
 $defs:
   mill_solver_keys:
-    description: keys of one mill run (hetmill.solver.MillConfig); mill_solver and each run of runs
+    description: keys of one mill run (hetmill.model.solver.MillConfig); mill_solver and each run of runs
     type: object
     properties:
       M: {type: integer, minimum: 1, maximum: 100000, description: heterarchical cells per material point}

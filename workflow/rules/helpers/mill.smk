@@ -1,7 +1,7 @@
 # Definitions used by the rules of ../mill.smk (config sections, paths, hashes,
 # command-line options), apart from the rules as `snakemake --lint` asks.
-from hetmill.scenes.mill import resolve_run
-from hetmill.solver import MillConfig
+from hetmill.scenes.mill.params import resolve_run
+from hetmill.model.solver import MillConfig
 
 # `runs:` as written; a run with `seeds: [...]` is an ensemble of one member run per seed,
 # <run>_seed<s>. MILL_RUNS holds the single runs (members expanded) that the mill rules make.
@@ -88,7 +88,7 @@ def mill_params_file(wildcards):
 
 
 # the code of the ensemble and comparison tables (their folders are keyed by it and by their runs)
-COMPARE_CODE = code_version("hetmill.mill_compare")
+COMPARE_CODE = code_version("hetmill.scenes.mill.compare")
 
 
 def ensemble_folder(name):

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from hetmill.screening import cdf, weighted_quantile
+from hetmill.model.screening import cdf, weighted_quantile
 
 PAN = 0.0  # size_mm of the pan row
 

@@ -14,7 +14,7 @@ import numpy as np
 from numba import njit, prange
 
 # error_model="numpy": 1/s without the ZeroDivisionError test (sizes are > 0), as the swap
-# kernels that call these functions (hetmill/mechanisms/swaps/pair.py).
+# kernels that call these functions (hetmill/model/mechanisms/swaps/pair.py).
 
 
 @njit(cache=True, error_model="numpy")

@@ -7,10 +7,10 @@ import numpy as np
 from numba import njit, prange
 
 from hetmill.common.graph import CellGraph
-from hetmill.mechanisms.segregation import row_harmonic_span, segregation_drift
-from hetmill.mechanisms.swaps.common import (MAX_SUBSTEPS, DiffusivityAtPoints, StepReport, SwapInputs, SwapScheme,
+from hetmill.model.mechanisms.segregation import row_harmonic_span, segregation_drift
+from hetmill.model.mechanisms.swaps.common import (MAX_SUBSTEPS, DiffusivityAtPoints, StepReport, SwapInputs, SwapScheme,
                                              _check_state, _check_substeps, _swap_cells)
-from hetmill.rng import STREAM_PARTNER, STREAM_SWAP, mix64, step_key, uniform
+from hetmill.model.rng import STREAM_PARTNER, STREAM_SWAP, mix64, step_key, uniform
 
 
 

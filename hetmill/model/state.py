@@ -19,7 +19,7 @@ import numpy as np
 
 from numba import njit, prange
 
-from hetmill.rng import STREAM_INIT, step_key, uniform
+from hetmill.model.rng import STREAM_INIT, step_key, uniform
 from hetmill.common import stage_file
 
 CHECKPOINT_KIND = "mill checkpoint"  # its format record's kind (hetmill.common.stage_file)

@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 
 from hetmill.common.graph import CellGraph
-from hetmill.lattices import structured_lattice, voronoi_lattice
-from hetmill.mechanisms.swaps import SCHEMES, SwapInputs, make_scheme
+from hetmill.scenes.validation.lattices import structured_lattice, voronoi_lattice
+from hetmill.model.mechanisms.swaps import SCHEMES, SwapInputs, make_scheme
 from hetmill.common.progress import progress_bar
 from hetmill.common.provenance import write_run_json
 
@@ -265,7 +265,7 @@ def write_outputs(config: ValidationConfig, result: ValidationResult, out: str |
     pd.DataFrame([row]).to_csv(out / "error.csv", index=False)
     params = asdict(config) | {"sizes_mm": list(config.sizes_mm), "window_s": config.window_s}
     write_run_json(out, params)
-    from hetmill.plots import spatiotemporal_plot
+    from hetmill.scenes.plots import spatiotemporal_plot
 
     spatiotemporal_plot(out / "profile.csv", out / "spatiotemporal.png",
                         title=f"{config.mechanism}, {config.lattice} lattice, {config.scheme} scheme, M = {config.M}",

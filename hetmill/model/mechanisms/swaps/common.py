@@ -7,8 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from hetmill.mechanisms.mixing import Diffusivity
-from hetmill.mechanisms.segregation import point_mean_sizes
+from hetmill.model.mechanisms.mixing import Diffusivity
+from hetmill.model.mechanisms.segregation import point_mean_sizes
 
 # More local sub-steps than this in one step means Δt is far above Δt_c: refuse it.
 MAX_SUBSTEPS = 100_000

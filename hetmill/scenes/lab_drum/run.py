@@ -1,7 +1,7 @@
 """Lab-scale drums without crushing: the mixing and segregation scenes of paper §4
 and Appendix A (SPEC §6 rows 2–3), on the analytic rolling-drum kinematics.
 
-Both run the mill solver (hetmill.solver) with crushing off:
+Both run the mill solver (hetmill.model.solver) with crushing off:
 - mixing drum: monodisperse grains, every cell coloured by the half of the drum
   (left x < 0: colour 0, right x > 0: colour 1) its point starts in; mixing
   only, D from Eq. 9 with the constant l; the colour rides in a carried row;
@@ -32,8 +32,8 @@ import numpy as np
 from hetmill.common.progress import progress_bar
 from hetmill.common.ranges import out_of_range
 from hetmill.kinematics.pipeline import KinematicsResult
-from hetmill.mechanisms.swaps import PairScheme
-from hetmill.solver import MillConfig, MillSolver
+from hetmill.model.mechanisms.swaps import PairScheme
+from hetmill.model.solver import MillConfig, MillSolver
 
 SCENES = ("mixing", "segregation")
 
@@ -51,7 +51,7 @@ class LabDrumConfig:
     mixing_l: float = 10.0               # l of Eq. 9 (mixing scene)
     c0_per_s: float = 0.05               # c_o of Eq. 6 (segregation scene)
     sizes_mm: tuple = (1.0, 2.0)         # the two sizes of the segregation scene
-    swap_passes: int | str = "auto"      # swap passes per advection step (hetmill.solver), or "auto":
+    swap_passes: int | str = "auto"      # swap passes per advection step (hetmill.model.solver), or "auto":
     # enough for the `pass_quantile` of the edges' swap bounds to stay at p_max, at most max_swap_passes
     pass_quantile: float = 0.99
     max_swap_passes: int = 64

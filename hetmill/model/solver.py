@@ -28,17 +28,17 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from hetmill.continuous import ContinuousOperation
+from hetmill.model.continuous import ContinuousOperation
 from hetmill.kinematics.pipeline import KinematicsResult
-from hetmill.mechanisms.crushing import CrushingParameters, KineticCrushing
-from hetmill.mechanisms.mixing import Diffusivity
-from hetmill.mechanisms.segregation import point_size_statistics
-from hetmill.mechanisms.swaps import SwapInputs, make_scheme
+from hetmill.model.mechanisms.crushing import CrushingParameters, KineticCrushing
+from hetmill.model.mechanisms.mixing import Diffusivity
+from hetmill.model.mechanisms.segregation import point_size_statistics
+from hetmill.model.mechanisms.swaps import SwapInputs, make_scheme
 from hetmill.common.progress import progress_bar
 from hetmill.common.ranges import out_of_range
 from hetmill.common.provenance import params_hash
-from hetmill.screening import d50, row_medians
-from hetmill.state import MillState
+from hetmill.model.screening import d50, row_medians
+from hetmill.model.state import MillState
 from hetmill.common import stage_file
 
 AGE_ROW = -1  # last carried row, in continuous operation only: the step each cell was fed at

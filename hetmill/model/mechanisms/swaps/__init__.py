@@ -37,9 +37,9 @@ from __future__ import annotations
 import numpy as np
 
 from hetmill.common.graph import CellGraph
-from hetmill.mechanisms.swaps.common import MAX_SUBSTEPS, StepReport, SwapInputs, SwapScheme
-from hetmill.mechanisms.swaps.pair import PairScheme
-from hetmill.mechanisms.swaps.paper import PaperScheme
+from hetmill.model.mechanisms.swaps.common import MAX_SUBSTEPS, StepReport, SwapInputs, SwapScheme
+from hetmill.model.mechanisms.swaps.pair import PairScheme
+from hetmill.model.mechanisms.swaps.paper import PaperScheme
 
 SCHEMES = ("pair", "paper")
 __all__ = ["MAX_SUBSTEPS", "SCHEMES", "PairScheme", "PaperScheme", "StepReport", "SwapInputs", "SwapScheme",

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from hetmill.common.provenance import read_params
-from hetmill.lab_drums import LabDrumConfig
+from hetmill.scenes.lab_drum.run import LabDrumConfig
 
 # keys of config `lab_scenes.<scene>` that are not LabDrumConfig fields (the workflow's lists)
 WORKFLOW_KEYS = ("drum", "M", "paper_M", "seeds", "sweep", "sweep_M", "calibration")

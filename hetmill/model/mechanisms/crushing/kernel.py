@@ -21,12 +21,12 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from hetmill.mechanisms.segregation import row_harmonic_span
-from hetmill.rng import uniform
+from hetmill.model.mechanisms.segregation import row_harmonic_span
+from hetmill.model.rng import uniform
 
 # error_model="numpy": divisions without the ZeroDivisionError test (the divisors are sizes,
 # strengths, Weibull shapes and the load of a struck cell, all > 0), as the swap kernels
-# (hetmill/mechanisms/swaps/pair.py).
+# (hetmill/model/mechanisms/swaps/pair.py).
 
 STRENGTH = 0
 IMPACT_FACTOR = 1

@@ -45,8 +45,8 @@ import copy
 import numpy as np
 from numba import njit
 
-from hetmill.engineering import percent_passing, sqrt2_sieves_mm
-from hetmill.rng import STREAM_DISCHARGE, STREAM_FEED, STREAM_FEED_PLACE, mix64, step_key, uniform
+from hetmill.model.engineering import percent_passing, sqrt2_sieves_mm
+from hetmill.model.rng import STREAM_DISCHARGE, STREAM_FEED, STREAM_FEED_PLACE, mix64, step_key, uniform
 
 
 @njit(inline="always", cache=True)

@@ -17,8 +17,8 @@ from matplotlib.colors import LinearSegmentedColormap  # noqa: E402
 
 from hetmill.kinematics.output import _add_cell_data, _polydata, _write  # noqa: E402
 from hetmill.kinematics.pipeline import KinematicsResult  # noqa: E402
-from hetmill.lab_drums import LabDrumResult, _jsonable, revolutions_to_fraction  # noqa: E402
-from hetmill.mill_output import draw_cells  # noqa: E402
+from hetmill.scenes.lab_drum.run import LabDrumResult, _jsonable, revolutions_to_fraction  # noqa: E402
+from hetmill.scenes.mill.output import draw_cells  # noqa: E402
 
 # Fig. 9's two colours: blue (left half / large grains) and yellow (right half / small grains)
 BLUE_YELLOW = LinearSegmentedColormap.from_list("blue_yellow", ["#1f3f9a", "#f5d300"])

@@ -25,9 +25,9 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from hetmill.mechanisms.crushing.kernel import (DAMAGE, IMPACT_FACTOR, STRENGTH, crush_step,
+from hetmill.model.mechanisms.crushing.kernel import (DAMAGE, IMPACT_FACTOR, STRENGTH, crush_step,
                                                 draw_properties)
-from hetmill.rng import STREAM_CRUSH, STREAM_INIT, step_key
+from hetmill.model.rng import STREAM_CRUSH, STREAM_INIT, step_key
 
 
 @dataclass(frozen=True)

@@ -15,10 +15,10 @@ import numpy as np
 from numba import njit, prange
 
 from hetmill.common.graph import CellGraph, edge_activation, edge_classes
-from hetmill.mechanisms.segregation import point_size_statistics, row_harmonic_span, segregation_drift
-from hetmill.mechanisms.swaps.common import (MAX_SUBSTEPS, DiffusivityAtPoints, StepReport, SwapInputs, SwapScheme,
+from hetmill.model.mechanisms.segregation import point_size_statistics, row_harmonic_span, segregation_drift
+from hetmill.model.mechanisms.swaps.common import (MAX_SUBSTEPS, DiffusivityAtPoints, StepReport, SwapInputs, SwapScheme,
                                              _check_state, _check_substeps)
-from hetmill.rng import STREAM_PERMUTATION, STREAM_SWAP, mix64, step_key, uniform
+from hetmill.model.rng import STREAM_PERMUTATION, STREAM_SWAP, mix64, step_key, uniform
 
 # The kernels compile with error_model="numpy": a float division is then one instruction,
 # without Python's ZeroDivisionError test and its branch (every divisor here is a size, a
