@@ -23,7 +23,8 @@ import pandas as pd
 
 from benchmarks.common import HERE, KINEMATICS_HELP, ag_kinematics, load_kinematics
 from hetmill.model.mechanisms.crushing.kernel import DAMAGE, IMPACT_FACTOR, STRENGTH
-from hetmill.model.solver import AGE_ROW, MillConfig, run_mill
+from hetmill.model.config import MillConfig
+from hetmill.model.solver import AGE_ROW, run_mill
 
 BASE = dict(M=10, operation="continuous", throughput_t_per_h=600.0, speed_rpm=13.5, charge_mass_t=10.5,
             output_revolutions=(0,))

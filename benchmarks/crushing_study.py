@@ -91,7 +91,8 @@ def one_run(kinematics_path, key):
     from hetmill.kinematics import KinematicsResult
     from hetmill.scenes.mill.output import summary
     from hetmill.model.screening import pass_probability, weighted_quantile
-    from hetmill.model.solver import MillConfig, run_mill
+    from hetmill.model.config import MillConfig
+    from hetmill.model.solver import run_mill
 
     kin = KinematicsResult.load(kinematics_path)
     segregation, mixing = MECHANISMS[key["mechanisms"]]
@@ -132,7 +133,8 @@ def cost(kinematics_path, repeats=3, revolutions=1.0):
 
     from hetmill.kinematics import KinematicsResult
     from hetmill.model.mechanisms.crushing import LAWS
-    from hetmill.model.solver import MillConfig, run_mill
+    from hetmill.model.config import MillConfig
+    from hetmill.model.solver import run_mill
 
     numba.set_num_threads(1)
     kin = KinematicsResult.load(kinematics_path)

@@ -30,7 +30,8 @@ import pandas as pd  # noqa: E402
 from benchmarks.common import HERE, ag_file, load_average  # noqa: E402
 from hetmill.kinematics import KinematicsResult  # noqa: E402
 from hetmill.model.mechanisms.swaps import SwapInputs  # noqa: E402
-from hetmill.model.solver import MillConfig, MillSolver, run_mill  # noqa: E402
+from hetmill.model.config import MillConfig  # noqa: E402
+from hetmill.model.solver import MillSolver, run_mill  # noqa: E402
 
 M = 100
 

@@ -37,7 +37,8 @@ NOT_COMPARED = {"history_wall_s"}  # timings differ by nature
 RUNNER = inspect.getsource(load_kinematics) + """
 import json, sys
 import numpy as np
-from hetmill.model.solver import MillConfig, run_mill
+from hetmill.model.config import MillConfig
+from hetmill.model.solver import run_mill
 kinematics, out, options = sys.argv[1], sys.argv[2], json.loads(sys.argv[3])
 result = run_mill(load_kinematics(kinematics), MillConfig.from_dict(options), progress=False)
 state, history = result.state, result.history

@@ -34,7 +34,8 @@ from hetmill.common.fields import load_fields  # noqa: E402
 from hetmill.kinematics import KinematicsResult, run_kinematics  # noqa: E402
 from hetmill.scenes.mill.output import SIZE_GRID_M  # noqa: E402
 from hetmill.model.screening import cdf, d50  # noqa: E402
-from hetmill.model.solver import MillConfig, run_mill  # noqa: E402
+from hetmill.model.config import MillConfig  # noqa: E402
+from hetmill.model.solver import run_mill  # noqa: E402
 
 TABLE = HERE / "mill_pareto.csv"
 SERIES = {  # name: (values, reference, (M, n_streamlines, steps_per_revolution) of a value)

@@ -26,7 +26,10 @@ import pandas as pd
 
 from benchmarks.common import HERE, ag_file, load_average
 from hetmill.kinematics import KinematicsResult
-from hetmill.model.solver import MillConfig, run_mill
+from hetmill.model.config import MillConfig
+
+# The functions a run with segregation and mixing off must never enter.
+from hetmill.model.solver import run_mill
 
 # The functions a run with segregation and mixing off must never enter.
 SWAP_WORK = ("_histogram", "_least_squares_gradients", "_pair_pass", "_paper_apply", "_paper_late_substeps",

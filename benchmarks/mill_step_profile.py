@@ -110,7 +110,8 @@ class StageTimer:
 def profile_run(kin, M: int, revolutions: float) -> tuple[dict, float, int]:
     """(wall, CPU) s per step of each stage over the steps after the first; wall s of the
     set-up and first step."""
-    from hetmill.model.solver import MillConfig, MillSolver
+    from hetmill.model.config import MillConfig
+    from hetmill.model.solver import MillSolver
 
     timer = StageTimer()
     timer.install()

@@ -27,7 +27,8 @@ from hetmill.common.fields import load_fields  # noqa: E402
 from hetmill.kinematics import KinematicsResult, run_kinematics  # noqa: E402
 from hetmill.scenes.mill.output import SIZE_GRID_M, summary  # noqa: E402
 from hetmill.model.screening import cdf  # noqa: E402
-from hetmill.model.solver import MillConfig, run_mill  # noqa: E402
+from hetmill.model.config import MillConfig  # noqa: E402
+from hetmill.model.solver import run_mill  # noqa: E402
 
 TABLE = HERE / "mill_study.csv"
 MECHANISMS = {"crush": (True, False, False), "crush+mix": (True, False, True),

@@ -25,7 +25,8 @@ import pandas as pd  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 from hetmill.kinematics import KinematicsResult  # noqa: E402
-from hetmill.model.solver import MillConfig, run_mill  # noqa: E402
+from hetmill.model.config import MillConfig  # noqa: E402
+from hetmill.model.solver import run_mill  # noqa: E402
 
 # M = 1000 over 13 revolutions is the "M" row of benchmarks/mill_study.py (one run each).
 CASES = [("exact", 100, 13.0), ("bounded", 100, 0.25)]

@@ -27,7 +27,8 @@ from benchmarks.mill_identity import export_tree
 RUNNER = inspect.getsource(load_kinematics) + """
 import json, sys, time
 import numba, numpy as np
-from hetmill.model.solver import MillConfig, MillSolver, run_mill
+from hetmill.model.config import MillConfig
+from hetmill.model.solver import MillSolver, run_mill
 kinematics, M, threads = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
 kin = load_kinematics(kinematics)
 state = run_mill(kin, MillConfig(M=M, revolutions=0.25, output_revolutions=(0.0, 0.25)), progress=False).state

@@ -25,7 +25,8 @@ from hetmill.common.fields import save_fields
 from hetmill.cli import main as hetmill_cli
 from hetmill.kinematics.__main__ import main as kinematics_cli
 from hetmill.kinematics.drum import rigid_rotation_fields
-from hetmill.model.solver import MillConfig, MillSolver, memory_estimate_bytes, run_mill
+from hetmill.model.config import MillConfig
+from hetmill.model.solver import MillSolver, memory_estimate_bytes, run_mill
 from liggghts_inputs.__main__ import main as liggghts_cli
 from hetmill.common import stage_file
 from hetmill.common.folder_lock import folder_lock

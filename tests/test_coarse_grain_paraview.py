@@ -88,7 +88,8 @@ def test_paraview_reads_the_mill_d50_field(mill_kinematics, tmp_path):
     revolution as cell data, mm) as ParaView reads it."""
     from hetmill.scenes.mill.output import write_d50_field
     from hetmill.model.screening import row_medians
-    from hetmill.model.solver import MillConfig, run_mill
+    from hetmill.model.config import MillConfig
+    from hetmill.model.solver import run_mill
 
     result = run_mill(mill_kinematics, MillConfig(M=8, revolutions=1, output_revolutions=(0, 1)), progress=False)
     vtp, _ = write_d50_field(result, tmp_path)

@@ -5,7 +5,10 @@ import pytest
 
 from hetmill.model.continuous import _select_discharge
 from hetmill.model.rng import step_key
-from hetmill.model.solver import AGE_ROW, MillConfig, run_mill
+from hetmill.model.config import MillConfig
+
+# synthetic mill: ω = 1 rad/s (9.549 rpm), 40 steps a revolution; 1 t of charge at 190 t/h
+from hetmill.model.solver import AGE_ROW, run_mill
 
 # synthetic mill: ω = 1 rad/s (9.549 rpm), 40 steps a revolution; 1 t of charge at 190 t/h
 # stays 18.9 s = 3 revolutions. Its crushing is too slow for a 50 mm grate at that rate (the

@@ -230,7 +230,8 @@ def test_same_result_with_one_and_two_threads(model):
 def test_swaps_move_every_carried_property_with_its_cell(model, mill_kinematics):
     """Segregation + mixing on the synthetic mill with this law's carried layout: every
     cell's (size, properties..., tracer) tuple is found unchanged after the swaps."""
-    from hetmill.model.solver import MillConfig, MillSolver
+    from hetmill.model.config import MillConfig
+    from hetmill.model.solver import MillSolver
 
     config = MillConfig(M=8, seed=3, crushing=False, c0_per_s=0.01, revolutions=1, output_revolutions=(0, 1),
                         n_tracers=4, crushing_law={"model": model})

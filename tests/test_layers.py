@@ -86,7 +86,7 @@ def test_no_import_cycles():
 
 
 @pytest.mark.parametrize("source, expected", [
-    ("from hetmill.model.solver import MillConfig\n", "hetmill.model.solver"),
+    ("from hetmill.model.config import MillConfig\n", "hetmill.model.config"),
     ("from ..model.mechanisms import mixing\n", "hetmill.model.mechanisms.mixing"),
     ("def f():\n    import hetmill.scenes.lab_drum.run\n", "hetmill.scenes.lab_drum.run"),
 ])

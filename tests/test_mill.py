@@ -12,7 +12,8 @@ from hetmill.common.graph import CellGraph
 from hetmill.model.mechanisms.swaps import PairScheme, SwapInputs
 from hetmill.model.screening import cdf, d50, pass_probability
 from hetmill.scenes.mill.params import load_run_config
-from hetmill.model.solver import MillConfig, MillSolver, run_mill
+from hetmill.model.config import MillConfig
+from hetmill.model.solver import MillSolver, run_mill
 from hetmill.model.state import MillState
 
 FAST = dict(M=16, output_revolutions=(0, 1, 3), revolutions=3, frames_per_revolution=2)

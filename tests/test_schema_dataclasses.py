@@ -18,7 +18,7 @@ from hetmill.kinematics.drum import DrumParameters
 from hetmill.scenes.lab_drum.run import LabDrumConfig
 from hetmill.model.mechanisms.crushing import CrushingParameters
 from hetmill.scenes.lab_drum.params import SHARED_KEYS, WORKFLOW_KEYS
-from hetmill.model.solver import MillConfig
+from hetmill.model.config import MillConfig
 
 REPO = Path(__file__).resolve().parents[1]
 SCHEMA = yaml.safe_load((REPO / "workflow" / "schemas" / "config.schema.yaml").read_text())

@@ -23,7 +23,8 @@ from hetmill.common.fields import GRID_ARRAYS, load_fields
 from hetmill.kinematics.drum import rigid_rotation_fields
 from hetmill.scenes.validation.lattices import structured_lattice, voronoi_lattice
 from hetmill.model.mechanisms.swaps import PairScheme, PaperScheme, SwapInputs, make_scheme
-from hetmill.model.solver import MillConfig, MillSolver, run_mill
+from hetmill.model.config import MillConfig
+from hetmill.model.solver import MillSolver, run_mill
 from hetmill.common import stage_file
 from tests.conftest import synthetic_mill_kinematics
 

@@ -22,200 +22,30 @@ does not depend on the thread count, and a run resumed from a checkpoint
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from numba import njit
 
-from hetmill.model.continuous import ContinuousOperation
+from hetmill.common import stage_file
+from hetmill.common.progress import progress_bar
 from hetmill.kinematics.pipeline import KinematicsResult
+from hetmill.model.checkpoint import checkpoint_arrays, resumed_history
+from hetmill.model.config import MillConfig
+from hetmill.model.continuous import ContinuousOperation
+from hetmill.model.history import MillHistory, _follow_tracers, _tracer_cells, _tracer_slots
 from hetmill.model.mechanisms.crushing import CrushingParameters, KineticCrushing
 from hetmill.model.mechanisms.mixing import Diffusivity
 from hetmill.model.mechanisms.segregation import point_size_statistics
 from hetmill.model.mechanisms.swaps import SwapInputs, make_scheme
-from hetmill.common.progress import progress_bar
-from hetmill.common.ranges import out_of_range
-from hetmill.common.provenance import params_hash
 from hetmill.model.screening import d50, row_medians
 from hetmill.model.state import MillState
-from hetmill.common import stage_file
 
 AGE_ROW = -1  # last carried row, in continuous operation only: the step each cell was fed at
 # A checkpoint holds the state and every PSD snapshot so far (M = 1000: ≈ 0.2 GB, a second or
 # more to write and hash): written once the loop has run this many times as long as the last
 # write took, at most 5 % of the loop's time.
 CHECKPOINT_COST_RATIO = 20.0
-
-
-# allowed Python types of each MillConfig annotation (a whole number is a float too)
-_NUMBER = (int, float, np.integer, np.floating)
-_FIELD_TYPES = {"int": (int, np.integer), "bool": (bool,), "str": (str,), "float": _NUMBER,
-                "float | None": _NUMBER, "tuple": (tuple,), "dict": (dict,)}
-
-
-@dataclass(frozen=True)
-class MillConfig:
-    """One mill run. SI inside; keys that are not SI name their unit."""
-
-    M: int = 100
-    seed: int = 1
-    crushing: bool = True
-    segregation: bool = True
-    mixing: bool = True
-    scheme: str = "pair"                 # swap scheme of SPEC §3
-    exact_substeps: bool = True          # pair scheme: closed-form limit of the sub-steps
-    p_max: float = 0.5                   # largest swap probability per (sub-)step
-    swap_passes: int = 1                 # segregation + mixing passes per advection step, each Δt/n
-    revolutions: float = 13.0            # used when no operating point is given
-    throughput_t_per_h: float | None = None   # operating point: all three or none
-    speed_rpm: float | None = None
-    charge_mass_t: float | None = None        # the whole 3-D mill's charge, not the DEM slab
-    output_revolutions: tuple = (0.0, 0.25, 1.0, 4.0, 13.0)
-    frames_per_revolution: int = 4       # d50 field frames for the animation
-    feed_size_min_mm: float = 10.0
-    feed_size_max_mm: float = 250.0
-    c0_per_s: float = 0.05               # segregation rate c_o (Table 3)
-    mixing_l: float = 10.0               # l of Eq. 9 (Table 3)
-    grate_size_mm: float = 50.0
-    n_tracers: int = 12
-    crushing_law: dict = field(default_factory=dict)  # `model` and CrushingParameters overrides (SI)
-    operation: str = "batch"             # batch: one charge; continuous: throughput through the grate every step
-    grate_open_radius_fraction: float = 0.667   # continuous: cells this far out (of R) can reach the grate (2/3)
-    steady_tolerance: float = 0.02       # continuous: largest change of % passing / 100 over a residence time
-    steady_age_tolerance: float = 0.02   # continuous: largest change of the hold-up's mean age over a residence time τ, in τ
-    pebble_port_mm: float | None = None  # continuous: pebble ports of this size in the grate (None: none)
-    pebble_port_open_fraction: float = 0.1   # continuous: share of the grate's open area in pebble ports
-    product_window_residence_times: float = 2.0  # continuous: product accumulated over this many mean residence times
-    max_revolutions: float = 300.0       # continuous: end of the run if it never gets steady
-
-    RANGES = {"M": "[1, 100000]", "seed": "[0, inf)", "swap_passes": "[1, 10000]", "revolutions": "(0, 1000]",
-              "frames_per_revolution": "[1, 200]", "grate_size_mm": "(0, inf)", "n_tracers": "[0, 10000]",
-              "grate_open_radius_fraction": "[0, 1)", "steady_tolerance": "(0, 1]",
-              "steady_age_tolerance": "(0, 1]", "pebble_port_mm": "(0, inf)", "pebble_port_open_fraction": "(0, 1]",
-              "product_window_residence_times": "(0, inf)", "max_revolutions": "(0, 100000]"}
-
-    def __post_init__(self):
-        if isinstance(self.seed, (list, tuple)):
-            raise ValueError(f"mill: seed must be an integer (got {self.seed!r}; for an ensemble give the run "
-                             "`seeds: [...]`, which the pipeline expands)")
-        for f in fields(self):  # types first: a string "0.3" or "abc" is named, not compared
-            value = getattr(self, f.name)
-            allowed = _FIELD_TYPES[f.type]
-            if value is None and "None" in f.type:
-                continue
-            if isinstance(value, bool) != (allowed == (bool,)) or not isinstance(value, allowed):
-                raise ValueError(f"mill: {f.name} must be {f.type.replace(' | None', ' or null')} (got {value!r})")
-            if isinstance(value, (float, np.floating)) and not np.isfinite(value):
-                raise ValueError(f"mill: {f.name} must be finite (got {value})")
-        if self.scheme not in ("pair", "paper"):
-            raise ValueError(f"mill: scheme must be 'pair' or 'paper' (got {self.scheme!r})")
-        problems = out_of_range(self.__dict__, self.RANGES)
-        if problems:
-            raise ValueError("mill: " + "; ".join(problems))
-        op = (self.throughput_t_per_h, self.speed_rpm, self.charge_mass_t)
-        if any(v is not None for v in op) and not all(v is not None and v > 0 for v in op):
-            raise ValueError("mill: the operating point needs throughput_t_per_h, speed_rpm and charge_mass_t, "
-                             f"all positive (got {op})")
-        if self.operation not in ("batch", "continuous"):
-            raise ValueError(f"mill: operation must be 'batch' or 'continuous' (got {self.operation!r})")
-        if self.operation == "continuous":
-            if self.throughput_t_per_h is None:
-                raise ValueError("mill: operation 'continuous' needs the operating point "
-                                 "(throughput_t_per_h, speed_rpm, charge_mass_t)")
-        if self.pebble_port_mm is not None:
-            if self.operation != "continuous":
-                raise ValueError("mill: pebble_port_mm is a grate of continuous operation (operation: continuous)")
-            if not self.pebble_port_mm > self.grate_size_mm:
-                raise ValueError(f"mill: pebble_port_mm {self.pebble_port_mm} must exceed grate_size_mm "
-                                 f"{self.grate_size_mm} (the ports pass what the grate holds back)")
-        if not self.revolutions > 0:
-            raise ValueError(f"mill: revolutions must be positive (got {self.revolutions})")
-        if not 0 < self.feed_size_min_mm <= self.feed_size_max_mm:
-            raise ValueError("mill: need 0 < feed_size_min_mm <= feed_size_max_mm")
-        for key in ("c0_per_s", "mixing_l"):
-            value = getattr(self, key)
-            if not value > 0:
-                raise ValueError(f"mill: {key} must be positive (got {value})")
-        if not 0 < self.p_max <= 1:
-            raise ValueError(f"mill: p_max must lie in (0, 1] (got {self.p_max})")
-        if not all(np.isfinite(r) and r >= 0 for r in self.output_revolutions):
-            raise ValueError(f"mill: output_revolutions must be finite and non-negative (got {self.output_revolutions})")
-        CrushingParameters.from_dict(self.crushing_law)  # fail early on a bad key
-
-    @classmethod
-    def from_dict(cls, values: dict) -> "MillConfig":
-        known = set(cls.__dataclass_fields__)
-        unknown = set(values) - known
-        if unknown:
-            raise ValueError(f"mill: unknown keys {sorted(unknown)}")
-        values = dict(values)
-        if "output_revolutions" in values:
-            revolutions = values["output_revolutions"]
-            if not isinstance(revolutions, (list, tuple)) or not all(
-                    isinstance(r, (int, float)) and not isinstance(r, bool) for r in revolutions):
-                raise ValueError(f"mill: output_revolutions must be a list of numbers (got {revolutions!r})")
-            values["output_revolutions"] = tuple(float(r) for r in revolutions)
-        config = cls(**values)
-        # a snapshot past the end would silently be the last state: refused from a config
-        # (the Python API clips, for short benchmark runs)
-        # a continuous run lasts until its product window is full, at most max_revolutions
-        end = config.max_revolutions if config.operation == "continuous" else config.residence_revolutions()
-        late = [r for r in config.output_revolutions if r > end * (1 + 1e-9)]
-        if late:
-            raise ValueError(f"mill: output_revolutions {late} lie beyond the run's {end:.6g} revolutions "
-                             "(revolutions, or the operating point's residence time)")
-        return config
-
-    def residence_revolutions(self) -> float:
-        """Charge mass / mass through per revolution, or the configured number."""
-        if self.throughput_t_per_h is None:
-            return self.revolutions
-        tonnes_per_revolution = self.throughput_t_per_h / (60.0 * self.speed_rpm)
-        return self.charge_mass_t / tonnes_per_revolution
-
-    def hash(self) -> str:
-        return params_hash(asdict(self))
-
-
-@dataclass
-class MillHistory:
-    """What the loop records (all by point, not slot), kept in the checkpoint."""
-
-    output_steps: np.ndarray      # steps of the PSD snapshots
-    output_sizes: np.ndarray      # (n_outputs, N, M) m, by point
-    frame_steps: np.ndarray
-    frame_d50: np.ndarray         # (n_frames, N) m, d50 of every point
-    frame_mill_d50: np.ndarray    # (n_frames,) whole-mill d50, m
-    tracer_point: np.ndarray      # (n_steps + 1, n_tracers) point of each tracer cell
-    breaks: np.ndarray            # (n_steps + 1,) breaks in each step
-    swaps: np.ndarray
-    max_substeps: np.ndarray      # (n_steps + 1,) largest per-edge sub-steps of the step
-    mean_substeps: np.ndarray     # (n_steps + 1,) mean over the active edges
-    cell_substeps: np.ndarray     # (n_steps + 1,) Σ over active edges of sub-steps × M
-    clipped_fraction: np.ndarray  # (n_steps + 1,) cells whose swap probability was clipped at 1
-    wall_s: np.ndarray            # (n_steps + 1,) wall time of each step
-
-    def end_at(self, state: MillState) -> None:
-        """Cut the record at the state's step (a continuous run ends when its product window
-        is full); the last snapshot and frame are that state."""
-        n = state.step
-        snapshot, frame = self.output_steps < n, self.frame_steps < n
-        self.output_steps = np.append(self.output_steps[snapshot], n)
-        self.output_sizes = np.concatenate([self.output_sizes[snapshot], state.at_points(state.sizes)[None]])
-        self.frame_steps = np.append(self.frame_steps[frame], n)
-        self.frame_d50 = np.concatenate([self.frame_d50[frame], state.at_points(row_medians(state.sizes))[None]])
-        self.frame_mill_d50 = np.append(self.frame_mill_d50[frame], d50(state.sizes))
-        for name in ("tracer_point", "breaks", "swaps", "max_substeps", "mean_substeps", "cell_substeps",
-                     "clipped_fraction", "wall_s"):
-            setattr(self, name, getattr(self, name)[:n + 1])
-
-    def arrays(self) -> dict:
-        return {f"history_{k}": v for k, v in self.__dict__.items()}
-
-    @classmethod
-    def from_arrays(cls, arrays: dict) -> "MillHistory":
-        return cls(**{k[8:]: v for k, v in arrays.items() if k.startswith("history_")})
 
 
 @dataclass
@@ -227,77 +57,6 @@ class MillResult:
     n_steps: int
     steps_per_revolution: float
     operation: ContinuousOperation | None = None
-
-
-@njit(cache=True)
-def _tracer_slots(tracer_row, slots):
-    """Slot of every tracer id (−1: none holds it), by one scan of the whole row."""
-    slots[:] = -1
-    for i in range(tracer_row.shape[0]):
-        for z in range(tracer_row.shape[1]):
-            if tracer_row[i, z] >= 0:
-                slots[int(tracer_row[i, z])] = i
-
-
-@njit(inline="always", cache=True)
-def _holds(tracer_row, slot, tracer):
-    for z in range(tracer_row.shape[1]):
-        if tracer_row[slot, z] == tracer:
-            return True
-    return False
-
-
-@njit(cache=True)
-def _follow_tracers(tracer_row, slots, point_of_slot, slot_of_point, neighbour_start, neighbour_other):
-    """Update slots[t] after a step: a tracer cell stays in its slot or swapped into
-    the slot at a neighbouring point, so only those rows are read (a full scan reads
-    N·M cells). Returns False when one is found in neither (more than one hop, with
-    several swap passes): the caller then scans the whole row. A tracer id held by
-    no cell (−1) stays absent: no step creates one."""
-    for t in range(slots.shape[0]):
-        slot = slots[t]
-        if slot < 0 or _holds(tracer_row, slot, t):
-            continue
-        point = point_of_slot[slot]
-        found = False
-        for k in range(neighbour_start[point], neighbour_start[point + 1]):
-            other = slot_of_point[neighbour_other[k]]
-            if _holds(tracer_row, other, t):
-                slots[t] = other
-                found = True
-                break
-        if not found:
-            return False
-    return True
-
-
-def _tracer_cells(start: np.ndarray, M: int, n_tracers: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """(slot, z) of every tracer, all distinct: one per streamline in turn, at a random
-    free cell of that ring (a full ring passes its turn to the next with room)."""
-    n_cells = int(start[-1]) * M
-    if n_tracers > n_cells:
-        raise ValueError(f"mill: n_tracers = {n_tracers} exceeds the {n_cells} cells of the run "
-                         f"({int(start[-1])} points x M = {M}): each tracer needs its own cell")
-    rng = np.random.default_rng([seed, 7])
-    taken = np.zeros((int(start[-1]), M), dtype=bool)
-    free = np.diff(start) * M
-    slots, cells = np.empty(n_tracers, dtype=np.int64), np.empty(n_tracers, dtype=np.int64)
-    for t in range(n_tracers):
-        ring = t % (start.size - 1)
-        while free[ring] == 0:
-            ring = (ring + 1) % (start.size - 1)
-        if 2 * free[ring] >= (start[ring + 1] - start[ring]) * M:  # mostly free: draw until a free cell
-            slot, z = rng.integers(start[ring], start[ring + 1]), rng.integers(M)
-            while taken[slot, z]:
-                slot, z = rng.integers(start[ring], start[ring + 1]), rng.integers(M)
-        else:  # mostly taken: one draw among the free cells
-            open_cells = np.flatnonzero(~taken[start[ring]:start[ring + 1]].ravel())
-            slot, z = divmod(int(open_cells[rng.integers(open_cells.size)]), M)
-            slot += start[ring]
-        taken[slot, z] = True
-        free[ring] -= 1
-        slots[t], cells[t] = slot, z
-    return slots, cells
 
 
 def _check_fields(kin: KinematicsResult, config: MillConfig):
@@ -452,10 +211,6 @@ class MillSolver:
             h.frame_mill_d50[hit[0]] = d50(state.sizes)
 
 
-def _checkpoint_extra(config: MillConfig, history: MillHistory, operation: ContinuousOperation | None) -> dict:
-    return {"config_hash": np.array(config.hash()), **history.arrays(), **(operation.arrays() if operation else {})}
-
-
 def _available_memory_bytes() -> int | None:
     """MemAvailable of /proc/meminfo (None where there is none)."""
     try:
@@ -488,36 +243,6 @@ def _check_memory(solver: MillSolver) -> None:
                          f"{available / 1e9:.3g} GB available: lower M, output_revolutions or n_tracers")
 
 
-def _resumed_history(solver: MillSolver, state: MillState, extra: dict, checkpoint: Path) -> MillHistory:
-    """The checkpoint's history, refused unless it is the one this run would have at
-    that step (same steps, shapes and tracers) and the step lies within the run."""
-    if not 0 <= state.step <= solver.n_steps:
-        raise ValueError(f"checkpoint {checkpoint}: step {state.step} lies outside the run's 0 to {solver.n_steps} steps")
-    rows = solver.tracer_row + 1 + (solver.operation is not None)  # continuous operation adds the age row
-    if state.carried.shape[0] != rows or state.sizes.shape != (solver.kin.point_xy.shape[0], solver.config.M):
-        raise ValueError(f"checkpoint {checkpoint}: state of shape {state.sizes.shape} with {state.carried.shape[0]} "
-                         "carried rows does not fit this run")
-    if not np.array_equal(state.streamline_start, solver.kin.streamline_start):
-        raise ValueError(f"checkpoint {checkpoint}: its streamlines are not those of the kinematics")
-    ids = state.carried[solver.tracer_row]
-    tracers = np.sort(ids[ids >= 0])
-    if np.any(ids < -1) or not np.array_equal(tracers, np.arange(solver.config.n_tracers)):
-        raise ValueError(f"checkpoint {checkpoint}: tracer ids are not 0 to {solver.config.n_tracers - 1}, once each")
-    try:
-        history = MillHistory.from_arrays(extra)
-    except TypeError:
-        raise ValueError(f"checkpoint {checkpoint} was written by another version of the solver; delete it") from None
-    expected = solver.new_history(state)
-    for name, value in expected.__dict__.items():
-        got = getattr(history, name)
-        if got.shape != value.shape or got.dtype != value.dtype:
-            raise ValueError(f"checkpoint {checkpoint}: history {name!r} has shape {got.shape}, this run's {value.shape}")
-    if not (np.array_equal(history.output_steps, expected.output_steps)
-            and np.array_equal(history.frame_steps, expected.frame_steps)):
-        raise ValueError(f"checkpoint {checkpoint}: its output steps are not this run's")
-    return history
-
-
 def run_mill(kin: KinematicsResult, config: MillConfig, checkpoint: Path | None = None,
              stop_after_step: int | None = None, progress: bool = True) -> MillResult:
     """Run (or resume) one mill. checkpoint: file written at the first whole revolution, then
@@ -536,7 +261,7 @@ def run_mill(kin: KinematicsResult, config: MillConfig, checkpoint: Path | None 
             state, extra = MillState.load(checkpoint, inputs_hash)
         except stage_file.StageFileError as error:
             raise ValueError(f"{error}; delete the checkpoint to start the run afresh") from None
-        history = _resumed_history(solver, state, extra, checkpoint)
+        history = resumed_history(solver, state, extra, checkpoint)
         if solver.operation is not None:
             solver.operation.restore(extra)
     if state is None:
@@ -556,7 +281,7 @@ def run_mill(kin: KinematicsResult, config: MillConfig, checkpoint: Path | None 
             due = whole and (save_s is None or time.perf_counter() - saved_at >= CHECKPOINT_COST_RATIO * save_s)
             if checkpoint is not None and (due or done or state.step == solver.n_steps):
                 began = time.perf_counter()
-                state.save(checkpoint, inputs_hash, _checkpoint_extra(config, history, operation))
+                state.save(checkpoint, inputs_hash, checkpoint_arrays(config, history, operation))
                 saved_at = time.perf_counter()
                 save_s = saved_at - began
     if operation is None:

@@ -19,7 +19,8 @@ import numpy as np
 
 from hetmill.kinematics.pipeline import KinematicsResult
 from hetmill.scenes.validation.lattices import structured_lattice
-from hetmill.model.solver import MillConfig, run_mill
+from hetmill.model.config import MillConfig
+from hetmill.model.solver import run_mill
 
 FIELDS = ("rho_b", "fluctuating_velocity", "grad_pk_x", "grad_pk_y", "shear_rate", "pressure")
 

@@ -119,7 +119,7 @@ def _check_scenes(values):
     revolutions within the run, operating point, ...), named by file and line."""
     from liggghts_inputs.parameters import MillParameters
     from hetmill.scenes.mill.params import resolve_run
-    from hetmill.model.solver import MillConfig
+    from hetmill.model.config import MillConfig
 
     for name, section in (values.get("mills") or {}).items():
         try:

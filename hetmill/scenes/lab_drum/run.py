@@ -33,7 +33,8 @@ from hetmill.common.progress import progress_bar
 from hetmill.common.ranges import out_of_range
 from hetmill.kinematics.pipeline import KinematicsResult
 from hetmill.model.mechanisms.swaps import PairScheme
-from hetmill.model.solver import MillConfig, MillSolver
+from hetmill.model.config import MillConfig
+from hetmill.model.solver import MillSolver
 
 SCENES = ("mixing", "segregation")
 

@@ -3,7 +3,7 @@ config, or the `mill` section of its params file."""
 from __future__ import annotations
 
 from hetmill.common.provenance import read_params
-from hetmill.model.solver import MillConfig
+from hetmill.model.config import MillConfig
 
 
 def resolve_run(config: dict, run: str | None) -> tuple[dict, str | None]:

@@ -1,0 +1,122 @@
+"""What the mill's time loop records: PSD snapshots, d50 frames, per-step counts and the
+tracer cells, followed from step to step (all by point, not slot; kept in the checkpoint)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from hetmill.model.screening import d50, row_medians
+from hetmill.model.state import MillState
+
+
+@dataclass
+class MillHistory:
+    """What the loop records (all by point, not slot), kept in the checkpoint."""
+
+    output_steps: np.ndarray      # steps of the PSD snapshots
+    output_sizes: np.ndarray      # (n_outputs, N, M) m, by point
+    frame_steps: np.ndarray
+    frame_d50: np.ndarray         # (n_frames, N) m, d50 of every point
+    frame_mill_d50: np.ndarray    # (n_frames,) whole-mill d50, m
+    tracer_point: np.ndarray      # (n_steps + 1, n_tracers) point of each tracer cell
+    breaks: np.ndarray            # (n_steps + 1,) breaks in each step
+    swaps: np.ndarray
+    max_substeps: np.ndarray      # (n_steps + 1,) largest per-edge sub-steps of the step
+    mean_substeps: np.ndarray     # (n_steps + 1,) mean over the active edges
+    cell_substeps: np.ndarray     # (n_steps + 1,) Σ over active edges of sub-steps × M
+    clipped_fraction: np.ndarray  # (n_steps + 1,) cells whose swap probability was clipped at 1
+    wall_s: np.ndarray            # (n_steps + 1,) wall time of each step
+
+    def end_at(self, state: MillState) -> None:
+        """Cut the record at the state's step (a continuous run ends when its product window
+        is full); the last snapshot and frame are that state."""
+        n = state.step
+        snapshot, frame = self.output_steps < n, self.frame_steps < n
+        self.output_steps = np.append(self.output_steps[snapshot], n)
+        self.output_sizes = np.concatenate([self.output_sizes[snapshot], state.at_points(state.sizes)[None]])
+        self.frame_steps = np.append(self.frame_steps[frame], n)
+        self.frame_d50 = np.concatenate([self.frame_d50[frame], state.at_points(row_medians(state.sizes))[None]])
+        self.frame_mill_d50 = np.append(self.frame_mill_d50[frame], d50(state.sizes))
+        for name in ("tracer_point", "breaks", "swaps", "max_substeps", "mean_substeps", "cell_substeps",
+                     "clipped_fraction", "wall_s"):
+            setattr(self, name, getattr(self, name)[:n + 1])
+
+    def arrays(self) -> dict:
+        return {f"history_{k}": v for k, v in self.__dict__.items()}
+
+    @classmethod
+    def from_arrays(cls, arrays: dict) -> "MillHistory":
+        return cls(**{k[8:]: v for k, v in arrays.items() if k.startswith("history_")})
+
+
+@njit(cache=True)
+def _tracer_slots(tracer_row, slots):
+    """Slot of every tracer id (−1: none holds it), by one scan of the whole row."""
+    slots[:] = -1
+    for i in range(tracer_row.shape[0]):
+        for z in range(tracer_row.shape[1]):
+            if tracer_row[i, z] >= 0:
+                slots[int(tracer_row[i, z])] = i
+
+
+@njit(inline="always", cache=True)
+def _holds(tracer_row, slot, tracer):
+    for z in range(tracer_row.shape[1]):
+        if tracer_row[slot, z] == tracer:
+            return True
+    return False
+
+
+@njit(cache=True)
+def _follow_tracers(tracer_row, slots, point_of_slot, slot_of_point, neighbour_start, neighbour_other):
+    """Update slots[t] after a step: a tracer cell stays in its slot or swapped into
+    the slot at a neighbouring point, so only those rows are read (a full scan reads
+    N·M cells). Returns False when one is found in neither (more than one hop, with
+    several swap passes): the caller then scans the whole row. A tracer id held by
+    no cell (−1) stays absent: no step creates one."""
+    for t in range(slots.shape[0]):
+        slot = slots[t]
+        if slot < 0 or _holds(tracer_row, slot, t):
+            continue
+        point = point_of_slot[slot]
+        found = False
+        for k in range(neighbour_start[point], neighbour_start[point + 1]):
+            other = slot_of_point[neighbour_other[k]]
+            if _holds(tracer_row, other, t):
+                slots[t] = other
+                found = True
+                break
+        if not found:
+            return False
+    return True
+
+
+def _tracer_cells(start: np.ndarray, M: int, n_tracers: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """(slot, z) of every tracer, all distinct: one per streamline in turn, at a random
+    free cell of that ring (a full ring passes its turn to the next with room)."""
+    n_cells = int(start[-1]) * M
+    if n_tracers > n_cells:
+        raise ValueError(f"mill: n_tracers = {n_tracers} exceeds the {n_cells} cells of the run "
+                         f"({int(start[-1])} points x M = {M}): each tracer needs its own cell")
+    rng = np.random.default_rng([seed, 7])
+    taken = np.zeros((int(start[-1]), M), dtype=bool)
+    free = np.diff(start) * M
+    slots, cells = np.empty(n_tracers, dtype=np.int64), np.empty(n_tracers, dtype=np.int64)
+    for t in range(n_tracers):
+        ring = t % (start.size - 1)
+        while free[ring] == 0:
+            ring = (ring + 1) % (start.size - 1)
+        if 2 * free[ring] >= (start[ring + 1] - start[ring]) * M:  # mostly free: draw until a free cell
+            slot, z = rng.integers(start[ring], start[ring + 1]), rng.integers(M)
+            while taken[slot, z]:
+                slot, z = rng.integers(start[ring], start[ring + 1]), rng.integers(M)
+        else:  # mostly taken: one draw among the free cells
+            open_cells = np.flatnonzero(~taken[start[ring]:start[ring + 1]].ravel())
+            slot, z = divmod(int(open_cells[rng.integers(open_cells.size)]), M)
+            slot += start[ring]
+        taken[slot, z] = True
+        free[ring] -= 1
+        slots[t], cells[t] = slot, z
+    return slots, cells
