@@ -1,5 +1,5 @@
 """Where the mill's time goes: cProfile of the AG-mill loop, before/after of the fix, and
-the proof that mechanisms switched off cost nothing (SPEC §1).
+the proof that mechanisms switched off cost nothing (docs/model.md §1).
 
     python -m benchmarks mill_profile [--label LABEL] [--repeats 5] [--kinematics KIN.npz]
 

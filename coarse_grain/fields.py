@@ -19,7 +19,7 @@ kernel phi (kernel.py, integral 1 over x-y) divided by L_z is a 3-D density):
                G for simple shear vx = G y)
     I        = |gamma_dot| sbar sqrt(rho_m / P)              inertial number (sbar = mean DEM
                diameter; 0 where P <= 0)
-    D        = l s^{3/2} |gamma_dot|^{1/2} (P / rho_m)^{1/4}  Eq. 9 (SPEC section 3), a map only:
+    D        = l s^{3/2} |gamma_dot|^{1/2} (P / rho_m)^{1/4}  Eq. 9 (docs/model.md §3), a map only:
                the solver recomputes it with its own local sizes s
 <.> is the mean over the frames of the sampling window. Pressures are in-plane
 means, consistently for the kinetic and the contact part.

@@ -1,7 +1,7 @@
 # Default scenes. Every key is checked against workflow/schemas/config.schema.yaml.
 results_dir: results
 
-# Validation lattices (SPEC section 3): groups of cases, each the product of its lists.
+# Validation lattices (docs/model.md §3): groups of cases, each the product of its lists.
 # `default` is built by `snakemake`; `paper` adds its cases for `snakemake paper`.
 # Mixing needs ~45 000 steps (D = 0.01 m2/s on 1 mm cells): only the structured pair
 # case at M = 10 (70 s CPU) is a default; the others (M = 1 and >= 100, the paper scheme,
@@ -19,7 +19,7 @@ dem:
   threads: 1            # MPI processes per run (1 = serial, no mpirun; see docs/dem.md)
   targets: [ag_mill]    # mills whose dem_summary.json and snapshot PNG are final targets
 mills:
-  ag_mill:              # SPEC section 6 / paper Table 3: 6 m, 30 % fill, 13.5 rpm
+  ag_mill:              # docs/model.md §6 / paper Table 3: 6 m, 30 % fill, 13.5 rpm
     diameter_m: 6.0
     slab_thickness_m: 0.3
     length_m: 0.83        # the length whose charge (12.7 t/m of this DEM) is the paper's 10.5 t (docs/engineering.md)
@@ -120,7 +120,7 @@ mill_solver:
   crushing: true
   segregation: true
   mixing: true
-  scheme: pair                # swap scheme of SPEC section 3 (pair | paper)
+  scheme: pair                # swap scheme of docs/model.md §3 (pair | paper)
   exact_substeps: true        # pair: closed-form limit of the segregation/mixing sub-steps
   p_max: 0.5
   revolutions: 13             # used unless the operating point below is given

@@ -252,7 +252,7 @@ def build_parser() -> argparse.ArgumentParser:
                         ("fields", "coarse-grain a DEM dump into fields.npz (hetmill fields -h)"),
                         ("kinematics", "streamlines and Voronoi graph of a fields.npz or a drum (hetmill kinematics -h)")):
         verbs.add_parser(stage, help=what, add_help=False)
-    v = verbs.add_parser("validate", help="bidisperse segregation/mixing on a validation lattice (SPEC §3)")
+    v = verbs.add_parser("validate", help="bidisperse segregation/mixing on a validation lattice (docs/model.md §3)")
     v.add_argument("mechanism", nargs="?", choices=["segregation", "mixing"])
     v.add_argument("--params", help="params.json of the case's folder, written by its Snakemake rule "
                                     "(instead of the options below)")
@@ -276,7 +276,7 @@ def build_parser() -> argparse.ArgumentParser:
     v.set_defaults(run=_validate)
     _collecting_verb(verbs, "validation-summary", "collect validation error rows into one table and plot",
                      ("errors", "error.csv files of validation runs"), _validation_summary, label=None)
-    mill = verbs.add_parser("mill", help="crushing + segregation + mixing along the streamlines of a mill (SPEC §4)")
+    mill = verbs.add_parser("mill", help="crushing + segregation + mixing along the streamlines of a mill (docs/model.md §4)")
     mill.add_argument("config", nargs="?",
                       help="YAML: mill_solver defaults and runs (the pipeline config), or one flat run")
     mill.add_argument("--params", help="params.json of the run's folder, written by its Snakemake rule: the "

@@ -1,4 +1,4 @@
-"""The crushing laws (SPEC §4, docs/crushing.md): quenched properties, strike rate, break
+"""The crushing laws (docs/model.md §4, docs/crushing.md): quenched properties, strike rate, break
 rule, cushioning, fragments; the damage, coordination and annealed laws; the config key."""
 import numba
 import numpy as np

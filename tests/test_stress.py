@@ -1,6 +1,6 @@
 """Numerical stability under stress: extreme parameters and volumes, M = 1 and
 M = 5000, degenerate charges, steps at and above Δt_c, 1000-revolution runs, non-finite
-inputs, and the mechanisms that are off never reading their fields (SPEC §1).
+inputs, and the mechanisms that are off never reading their fields (docs/model.md §1).
 
 Property-based tests (hypothesis) on random graphs with unequal volumes extend
 tests/test_swaps.py (which has them on Voronoi lattices of equal-ish cells).
@@ -405,7 +405,7 @@ def test_coarse_grained_fields_with_non_finite_values_inside_the_mask_are_reject
     load_fields(path)
 
 
-# ------------------------------------------------------------ what a scene does not need (SPEC §1)
+# ------------------------------------------------------------ what a scene does not need (docs/model.md §1)
 
 
 class ReadGuardedFields(dict):

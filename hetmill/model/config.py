@@ -25,7 +25,7 @@ class MillConfig:
     crushing: bool = True
     segregation: bool = True
     mixing: bool = True
-    scheme: str = "pair"                 # swap scheme of SPEC §3
+    scheme: str = "pair"                 # swap scheme of docs/model.md §3
     exact_substeps: bool = True          # pair scheme: closed-form limit of the sub-steps
     p_max: float = 0.5                   # largest swap probability per (sub-)step
     swap_passes: int = 1                 # segregation + mixing passes per advection step, each Δt/n

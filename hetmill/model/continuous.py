@@ -1,7 +1,7 @@
 """Continuous operation (`operation: continuous`): the throughput leaves through the grate
 every step and the same mass of fresh feed comes in (docs/engineering.md).
 
-Scale. The cross-section stands for the whole mill's charge (the paper's proxy, SPEC §6):
+Scale. The cross-section stands for the whole mill's charge (the paper's proxy, docs/model.md §6):
 its N·M equal-mass cells hold `charge_mass_t`, so one cell is charge / (N M) and a
 throughput Q (t/h) is Q Δt / (charge / (N M)) cells per step. The count of step n is
 ⌊n q⌋ − ⌊(n − 1) q⌋ for the real q: integers that sum to the exact mass.
@@ -10,7 +10,7 @@ Discharge. Only cells that can reach the grate leave: those at material points a
 `grate_open_radius_fraction` × R from the axis (the paper's grate has its holes from the
 periphery to 2/3 of the radius; R is the outermost extent of the charge domain), and only
 cells below the aperture. Among them the step's count is drawn without replacement with
-weights p = ⟨1 − s/s_g⟩² (Eq. 20, SPEC §5): the Efraimidis–Spirakis key log(u)/p, the
+weights p = ⟨1 − s/s_g⟩² (Eq. 20, docs/model.md §5): the Efraimidis–Spirakis key log(u)/p, the
 largest keys win. Tracer cells stay in the mill (they mark the flow). If fewer cells can
 pass than the throughput asks, only those leave (a shortfall, counted).
 
@@ -107,7 +107,7 @@ def _select_discharge(sizes, tracer, offsets, start, eligible_point, grate, key,
 
 @njit(cache=True)
 def _feed_sizes(out, key, log_lo, log_hi):
-    """Log-uniform feed sizes (SPEC §6), the same law as the initial charge."""
+    """Log-uniform feed sizes (docs/model.md §6), the same law as the initial charge."""
     for i in range(out.size):
         out[i] = np.exp(log_lo + (log_hi - log_lo) * uniform(key, i))
 

@@ -1,4 +1,4 @@
-"""Particle-size distributions of equal-mass cells and the grate (SPEC §5, Eq. 20–21).
+"""Particle-size distributions of equal-mass cells and the grate (docs/model.md §5, Eq. 20–21).
 
 Every heterarchical cell has the same mass, so a mass fraction is a (weighted)
 cell count and d50 is the (weighted) median size.
@@ -9,7 +9,7 @@ import numpy as np
 
 
 def pass_probability(sizes, grate_size: float):
-    """Eq. 20 as SPEC §5 corrects it: p = ⟨1 − s/s_g⟩², zero above s_g."""
+    """Eq. 20 as docs/model.md §5 corrects it: p = ⟨1 − s/s_g⟩², zero above s_g."""
     if not grate_size > 0:
         raise ValueError(f"grate size must be positive (got {grate_size})")
     return np.maximum(1.0 - np.asarray(sizes) / grate_size, 0.0) ** 2

@@ -1,10 +1,10 @@
-"""The mill time loop: advection, crushing, segregation + mixing (SPEC §2–§4, §6).
+"""The mill time loop: advection, crushing, segregation + mixing (docs/model.md §2–§4, §6).
 
 One step of Δt = T_rev / steps_per_revolution (the kinematics' Δt), in this
 operator-split order:
   1. advection: every ring's offset moves one point along the flow (exact);
-  2. crushing at the points where the cells now sit (SPEC §4);
-  3. segregation + mixing as one combined swap pass (SPEC §3) on the same
+  2. crushing at the points where the cells now sit (docs/model.md §4);
+  3. segregation + mixing as one combined swap pass (docs/model.md §3) on the same
      positions: the swap scheme keeps every swap probability ≤ p_max = 1/2
      by local sub-steps (per edge), or, with exact_substeps, takes the
      closed-form limit of those sub-steps (one draw per pair). Sub-steps of
@@ -120,7 +120,7 @@ class MillSolver:
                                               self.steps_per_revolution, self.tracer_row, AGE_ROW) if continuous else None)
 
     def initial_state(self, sizes: np.ndarray | None = None, colours: np.ndarray | None = None) -> MillState:
-        """The feed (log-uniform, SPEC §6), or the given sizes (N, M) m by point; colours
+        """The feed (log-uniform, docs/model.md §6), or the given sizes (N, M) m by point; colours
         (N, M) by point, when given, ride along in carried row colour_row."""
         c = self.config
         n_carried = self.tracer_row + (1 if colours is None else 2) + (self.operation is not None)

@@ -1,4 +1,4 @@
-"""The mill's heterarchical state on ring buffers (SPEC §2).
+"""The mill's heterarchical state on ring buffers (docs/model.md §2).
 
 Storage is by *slot*: slot j of streamline k always holds the same material
 (up to swaps). Each step the material moves one point along its closed loop,

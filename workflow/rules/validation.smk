@@ -1,4 +1,4 @@
-# Validation lattices of SPEC §3 (no DEM, no streamlines): bidisperse
+# Validation lattices of docs/model.md §3 (no DEM, no streamlines): bidisperse
 # segregation and mixing on the structured and unstructured lattices.
 # config validation.default / validation.paper are lists of case groups; each
 # group is the product of its lists (mechanisms x lattices x schemes x M x seeds).

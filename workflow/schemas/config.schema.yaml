@@ -7,7 +7,7 @@ properties:
     type: string
     description: folder all outputs go under
   validation:
-    description: validation lattices of SPEC section 3 (no DEM, no streamlines)
+    description: validation lattices of docs/model.md §3 (no DEM, no streamlines)
     type: object
     additionalProperties: false
     properties:
@@ -213,10 +213,10 @@ $defs:
     properties:
       M: {type: integer, minimum: 1, maximum: 100000, description: heterarchical cells per material point}
       seed: {type: integer, minimum: 0}
-      crushing: {type: boolean, description: SPEC section 4 crushing on/off}
+      crushing: {type: boolean, description: docs/model.md §4 crushing on/off}
       segregation: {type: boolean}
       mixing: {type: boolean}
-      scheme: {enum: [pair, paper], description: swap scheme of SPEC section 3}
+      scheme: {enum: [pair, paper], description: swap scheme of docs/model.md §3}
       exact_substeps: {type: boolean, description: "pair scheme: closed-form limit of the sub-steps (one draw per pair)"}
       p_max: {type: number, exclusiveMinimum: 0, maximum: 1, description: largest swap probability per sub-step}
       swap_passes: {type: integer, minimum: 1, maximum: 10000, description: "segregation + mixing passes per advection step, each of dt/n (the lab drums' flowing layer needs several)"}

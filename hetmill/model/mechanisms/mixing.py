@@ -1,4 +1,4 @@
-"""Fickian mixing (SPEC §3): flux −D ρ* ∇φ_b of every size bin, D from Eq. 9."""
+"""Fickian mixing (docs/model.md §3): flux −D ρ* ∇φ_b of every size bin, D from Eq. 9."""
 from __future__ import annotations
 
 from dataclasses import dataclass

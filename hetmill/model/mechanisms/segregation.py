@@ -1,4 +1,4 @@
-"""Size segregation driven by the kinetic-pressure gradient (SPEC §3, Eq. 6–8).
+"""Size segregation driven by the kinetic-pressure gradient (docs/model.md §3, Eq. 6–8).
 
 û(s) = (1 − s̃/s) ∇p_k / (ρ_b c_o), s̃ the local harmonic mean size. Large
 grains (s > s̃) move up ∇p_k. Σ_b φ_b (1 − s̃/s_b) = 0, so the fluxes of all

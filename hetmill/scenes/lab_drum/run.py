@@ -1,5 +1,5 @@
 """Lab-scale drums without crushing: the mixing and segregation scenes of paper §4
-and Appendix A (SPEC §6 rows 2–3), on the analytic rolling-drum kinematics.
+and Appendix A (docs/model.md §6 rows 2–3), on the analytic rolling-drum kinematics.
 
 Both run the mill solver (hetmill.model.solver) with crushing off:
 - mixing drum: monodisperse grains, every cell coloured by the half of the drum

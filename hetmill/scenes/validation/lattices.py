@@ -1,4 +1,4 @@
-"""Validation lattices of SPEC §3: a structured square lattice and an
+"""Validation lattices of docs/model.md §3: a structured square lattice and an
 unstructured Voronoi lattice of random points, both on a W × H rectangle
 with its origin at the bottom-left corner (z = y = height above the bottom)."""
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Validation scenes of SPEC §3/§6: bidisperse segregation and mixing on the
+"""Validation scenes of docs/model.md §3/§6: bidisperse segregation and mixing on the
 structured and unstructured lattices against the exact 1-D solutions.
 
 Heights z are measured from the bottom of the lattice; sizes are in metres

@@ -1,4 +1,4 @@
-"""Kinetic crushing of heterarchical cells: named laws behind one interface (SPEC §4,
+"""Kinetic crushing of heterarchical cells: named laws behind one interface (docs/model.md §4,
 docs/crushing.md).
 
 Config: `crushing_law: {model: NAME, ...constants}`. Every law shares Table 3's
@@ -6,7 +6,7 @@ impact model (strike rate f = v'/(n s), impact stress σ = χ ρ_m (ξ a_v v'^b_
 Weibull strength with its size effect, Weibull fragments) and differs in what
 stops a cell from breaking:
   quenched   σ_c and ξ drawn once per cell, χ from the neighbours z ± 1: a
-             survivor of its largest load survives it again (the SPEC §4 law);
+             survivor of its largest load survives it again (the docs/model.md §4 law);
   damage     the quenched law plus Tavares–King damage: every sub-critical
              impact lowers the struck cell's strength by the factor 1 − D_n;
   coordination  quenched σ_c and ξ, χ from the Sauter mean of the whole point

@@ -1,6 +1,6 @@
 """The one Numba kernel every crushing law runs (docs/crushing.md).
 
-A law is a choice of three switches on the same impact model (SPEC §4):
+A law is a choice of three switches on the same impact model (docs/model.md §4):
   - the impact-speed factor ξ is quenched (drawn with the cell, carried) or
     annealed (drawn anew at every impact, not carried);
   - the cushion χ is set by the heterarchical neighbours z ± 1 or by the

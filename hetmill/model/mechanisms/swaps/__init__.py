@@ -1,4 +1,4 @@
-"""Stochastic swap schemes that realise the segregation and mixing fluxes (SPEC §3).
+"""Stochastic swap schemes that realise the segregation and mixing fluxes (docs/model.md §3).
 
 Both schemes move whole heterarchical cells between neighbouring points of a
 `CellGraph`: a swap exchanges the size of cell (i, z) with that of a cell of

@@ -1,4 +1,4 @@
-"""The gradient-free pair-swap scheme (SPEC §3; see the package docstring).
+"""The gradient-free pair-swap scheme (docs/model.md §3; see the package docstring).
 
 One pass of the scheme is one fused kernel over the edges of the active
 matching: for each edge it computes the size statistics of its two points
