@@ -229,15 +229,18 @@ def test_same_result_with_one_and_two_threads(model):
 @pytest.mark.parametrize("model", sorted(LAWS))
 def test_swaps_move_every_carried_property_with_its_cell(model, mill_kinematics):
     """Segregation + mixing on the synthetic mill with this law's carried layout: every
-    cell's (size, properties..., tracer) tuple is found unchanged after the swaps."""
+    cell's (size, properties..., tracer) tuple is found unchanged after the swaps (the
+    steps run without the crushing mechanism, which would change sizes)."""
     from hetmill.model.config import MillConfig
+    from hetmill.model.mechanisms.crushing import KineticCrushing
     from hetmill.model.solver import MillSolver
 
-    config = MillConfig(M=8, seed=3, crushing=False, c0_per_s=0.01, revolutions=1, output_revolutions=(0, 1),
+    config = MillConfig(M=8, seed=3, c0_per_s=0.01, revolutions=1, output_revolutions=(0, 1),
                         n_tracers=4, crushing_law={"model": model})
     solver = MillSolver(mill_kinematics, config)
     state = solver.initial_state()
     assert solver.tracer_row == LAWS[model].n_properties and state.carried.shape[0] == solver.tracer_row + 1
+    solver.mechanisms = [m for m in solver.mechanisms if not isinstance(m, KineticCrushing)]
     rng = np.random.default_rng(0)
     state.carried[:solver.tracer_row] = rng.random((solver.tracer_row,) + state.sizes.shape)
     history = solver.new_history(state)

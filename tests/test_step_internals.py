@@ -26,10 +26,10 @@ def test_followed_tracers_are_where_a_full_scan_finds_them(passes):
     moved = 0
     scanned = np.empty(config.n_tracers, dtype=np.int64)
     while state.step < solver.n_steps:
-        before = solver._tracer_slot.copy()
+        before = solver.tracers._slot.copy()
         solver.step(state, history)
         _tracer_slots(state.carried[solver.tracer_row], scanned)
-        np.testing.assert_array_equal(solver._tracer_slot, scanned)
+        np.testing.assert_array_equal(solver.tracers._slot, scanned)
         np.testing.assert_array_equal(history.tracer_point[state.step], state.point_of_slot()[scanned])
         moved += int(np.sum(before != scanned))
     assert moved > 50  # the tracers did move between slots, so the shortcut was exercised

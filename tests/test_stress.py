@@ -451,7 +451,7 @@ def test_crushing_alone_builds_no_swap_scheme_and_reads_only_v_prime(mill_kinema
                                set(mill_kinematics.point_fields) - {"rho_b", "fluctuating_velocity"})
     kin = replace(mill_kinematics, point_fields=fields)
     config = MillConfig(M=8, segregation=False, mixing=False, revolutions=1, output_revolutions=(0, 1), n_tracers=3)
-    assert MillSolver(kin, config).swaps is None
+    assert [m.name for m in MillSolver(kin, config).mechanisms] == ["crushing"]
     result = run_mill(kin, config, progress=False)
     assert result.history.swaps.sum() == 0 and result.history.max_substeps.sum() == 0
 

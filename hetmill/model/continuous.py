@@ -215,11 +215,11 @@ class ContinuousOperation:
         _feed_sizes(fresh[0], key, np.log(c.feed_size_min_mm * 1e-3), np.log(c.feed_size_max_mm * 1e-3))
         state.sizes[slot, z] = fresh[0]
         if self._feed_law is not None:
-            properties = np.zeros((self.law.n_properties, 1, found))
+            properties = np.zeros((self.law.n_rows, 1, found))
             # quenched properties of this step's feed: the law's draw under a seed of its own
             self._feed_law.seed = int(mix64(np.uint64(key)) >> np.uint64(1))
             self._feed_law.initial_properties(fresh, properties)
-            state.carried[:self.law.n_properties, slot, z] = properties[:, 0, :]
+            state.carried[self.law.rows, slot, z] = properties[:, 0, :]
         state.carried[self.age_row, slot, z] = n
         # the feed lands anywhere in the charge, not where the product left: swap each fresh
         # cell with one drawn uniformly from the whole state (a permutation, no mass moves)

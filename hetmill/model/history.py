@@ -93,7 +93,7 @@ def _follow_tracers(tracer_row, slots, point_of_slot, slot_of_point, neighbour_s
     return True
 
 
-def _tracer_cells(start: np.ndarray, M: int, n_tracers: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+def place_tracers(start: np.ndarray, M: int, n_tracers: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """(slot, z) of every tracer, all distinct: one per streamline in turn, at a random
     free cell of that ring (a full ring passes its turn to the next with room)."""
     n_cells = int(start[-1]) * M
@@ -120,3 +120,29 @@ def _tracer_cells(start: np.ndarray, M: int, n_tracers: int, seed: int) -> tuple
         free[ring] -= 1
         slots[t], cells[t] = slot, z
     return slots, cells
+
+
+class TracerFollower:
+    """The point of every tracer cell at each step. A tracer's slot is followed from the
+    last step's (it stayed, or swapped to a neighbouring point's slot), so a step reads a
+    few rows, not the N·M cells of a full scan; a scan runs at the start, after a skipped
+    step, and when a tracer moved further (several swap passes)."""
+
+    def __init__(self, graph, n_tracers: int):
+        self.n_tracers = n_tracers
+        ends = graph.edges[graph.neighbour_edge]  # CSR: the other end of every face of each point
+        owner = np.repeat(np.arange(graph.n_cells), np.diff(graph.neighbour_start))
+        self._neighbour_start = graph.neighbour_start
+        self._neighbour_other = np.ascontiguousarray(np.where(ends[:, 0] == owner, ends[:, 1], ends[:, 0]))
+        self._slot, self._step = None, -1  # slot of every tracer, at step _step
+
+    def points(self, state: MillState, tracer_row: int) -> np.ndarray:
+        """(n_tracers,) point of each tracer id at state.step (tracer ids ride in carried[tracer_row])."""
+        row = state.carried[tracer_row]
+        if self._slot is None or self._step != state.step - 1 or not _follow_tracers(
+                row, self._slot, state.point_of_slot(), state.slot_of_point(), self._neighbour_start,
+                self._neighbour_other):
+            self._slot = np.empty(self.n_tracers, dtype=np.int64)
+            _tracer_slots(row, self._slot)
+        self._step = state.step
+        return state.point_of_slot()[self._slot]

@@ -12,7 +12,9 @@ operator-split order:
      with, so where D Δt or û Δt spans several cells (the lab drums' flowing
      layer) `swap_passes` > 1 runs that many passes of Δt/n per step, each on
      the next matching of the edge colouring.
-A mechanism switched off is skipped entirely: no mixing, no D (P and γ̇ never
+Steps 2 and 3 are the registered mechanisms (hetmill.model.mechanisms.registry), each
+behind the interface of hetmill.model.mechanisms.base; the loop knows nothing else of them.
+A mechanism switched off is not built at all: no mixing, no D (P and γ̇ never
 read); no segregation, ∇p_k never read; no crushing, v' never read.
 
 All random draws are counter-based (seed, step, stream, index): the result
@@ -33,11 +35,9 @@ from hetmill.kinematics.pipeline import KinematicsResult
 from hetmill.model.checkpoint import checkpoint_arrays, resumed_history
 from hetmill.model.config import MillConfig
 from hetmill.model.continuous import ContinuousOperation
-from hetmill.model.history import MillHistory, _follow_tracers, _tracer_cells, _tracer_slots
-from hetmill.model.mechanisms.crushing import CrushingParameters, KineticCrushing
-from hetmill.model.mechanisms.mixing import Diffusivity
-from hetmill.model.mechanisms.segregation import point_size_statistics
-from hetmill.model.mechanisms.swaps import SwapInputs, make_scheme
+from hetmill.model.history import MillHistory, TracerFollower, place_tracers
+from hetmill.model.mechanisms.crushing import KineticCrushing
+from hetmill.model.mechanisms.registry import MECHANISMS
 from hetmill.model.screening import d50, row_medians
 from hetmill.model.state import MillState
 
@@ -60,13 +60,9 @@ class MillResult:
 
 
 def _check_fields(kin: KinematicsResult, config: MillConfig):
-    needed = ["rho_b"]
-    if config.crushing:
-        needed.append("fluctuating_velocity")
-    if config.segregation:
-        needed += ["grad_pk_x", "grad_pk_y"]
-    if config.mixing:
-        needed += ["shear_rate", "pressure"]
+    """Every point field a mechanism of this run reads is there and finite (ρ_b always:
+    it is the kinematics' own)."""
+    needed = ["rho_b"] + [name for mechanism in MECHANISMS for name in mechanism.point_fields(config)]
     for name in needed:
         values = kin.point_fields.get(name)
         if values is None:
@@ -76,7 +72,7 @@ def _check_fields(kin: KinematicsResult, config: MillConfig):
 
 
 class MillSolver:
-    """Builds the mechanisms for one kinematics result and advances a MillState."""
+    """Builds the registered mechanisms for one kinematics result and advances a MillState."""
 
     def __init__(self, kin: KinematicsResult, config: MillConfig):
         _check_fields(kin, config)
@@ -90,32 +86,19 @@ class MillSolver:
         if continuous and abs(config.speed_rpm * 2 * np.pi / 60 / kin.omega - 1) > 0.01:
             raise ValueError(f"mill: speed_rpm {config.speed_rpm} is not the kinematics' speed "
                              f"{kin.omega * 60 / (2 * np.pi):.4g} rpm (the DEM's): continuous operation runs in real time")
-        f = kin.point_fields
-        law = KineticCrushing(CrushingParameters.from_dict({"rho_m": kin.rho_m, **config.crushing_law}), config.seed)
-        self.law = law if config.crushing else None
-        # carried rows: the chosen law's properties (even with crushing off, so the layout
-        # depends on the config only), then the tracer id (−1: none), then the colour label
-        # when the initial state gives one
-        self.tracer_row = law.n_properties
-        self.colour_row = law.n_properties + 1
-        self.fluctuating_velocity = f["fluctuating_velocity"] if config.crushing else None
-        self.grad_pk = np.column_stack([f["grad_pk_x"], f["grad_pk_y"]]) if config.segregation else None
-        # the paper scheme's log bins must hold fragments far below the feed's smallest size
-        size_range = (1e-5, config.feed_size_max_mm * 1e-3)
-        options = {"exact_substeps": config.exact_substeps} if config.scheme == "pair" else {}
-        self.swaps = (make_scheme(config.scheme, self.graph, config.seed, config.M, size_range,
-                                  p_max=config.p_max, **options)
-                      if (config.segregation or config.mixing) else None)
-        # What the swap schemes read: fixed fields, and D as Eq. 9 of the local mean size.
-        self.inputs = SwapInputs(f["rho_b"], self.grad_pk, config.c0_per_s,
-                                 Diffusivity.from_fields(f["shear_rate"], f["pressure"], kin.rho_m, config.mixing_l)
-                                 if config.mixing else None)
-        self._slot_speed = np.empty(kin.point_xy.shape[0]) if config.crushing else None
-        g = self.graph
-        ends = g.edges[g.neighbour_edge]  # CSR: the other end of every face of each point
-        owner = np.repeat(np.arange(g.n_cells), np.diff(g.neighbour_start))
-        self._neighbour_other = np.ascontiguousarray(np.where(ends[:, 0] == owner, ends[:, 1], ends[:, 0]))
-        self._tracer_slot, self._tracer_step = None, -1  # slot of every tracer, followed from step to step
+        built = (mechanism.build(config, kin, self.graph) for mechanism in MECHANISMS)
+        self.mechanisms = [m for m in built if m is not None]
+        # carried rows: each mechanism's, in the registry's order, then the tracer id (−1:
+        # none), then the colour label when the initial state gives one; the age row of
+        # continuous operation is the last (AGE_ROW)
+        row = 0
+        for mechanism in self.mechanisms:
+            mechanism.rows = slice(row, row + mechanism.n_rows)
+            row += mechanism.n_rows
+        self.tracer_row = row
+        self.colour_row = row + 1
+        self.law = next((m for m in self.mechanisms if isinstance(m, KineticCrushing)), None)
+        self.tracers = TracerFollower(self.graph, config.n_tracers)
         self.operation = (ContinuousOperation(config, kin, self.law, kin.point_xy.shape[0] * config.M, self.n_steps,
                                               self.steps_per_revolution, self.tracer_row, AGE_ROW) if continuous else None)
 
@@ -133,12 +116,12 @@ class MillSolver:
             if np.shape(colours) != state.sizes.shape:
                 raise ValueError(f"initial colours have shape {np.shape(colours)}; expected {state.sizes.shape}")
             state.carried[self.colour_row] = colours  # slot i sits at point i before the first step
-        if self.law is not None:
-            self.law.initial_properties(state.sizes, state.carried)
+        for mechanism in self.mechanisms:
+            mechanism.initial_properties(state.sizes, state.carried[mechanism.rows])
         state.carried[self.tracer_row] = -1.0
         if self.operation is not None:
             state.carried[AGE_ROW] = 0.0  # the initial charge came in at step 0
-        slots, cells = _tracer_cells(state.streamline_start, c.M, c.n_tracers, c.seed)
+        slots, cells = place_tracers(state.streamline_start, c.M, c.n_tracers, c.seed)
         state.carried[self.tracer_row, slots, cells] = np.arange(c.n_tracers)
         return state
 
@@ -157,51 +140,19 @@ class MillSolver:
         self._record(state, h)
         return h
 
-    def swap_inputs(self, state: MillState, slot_of_point: np.ndarray) -> SwapInputs:
-        """ρ_b, ∇p_k and D at the points, D (Eq. 9) evaluated from the current local mean size
-        (the time loop hands the schemes `self.inputs`, which evaluate D themselves)."""
-        law = self.inputs.diffusivity
-        if law is None:
-            return self.inputs
-        mean = point_size_statistics(state.sizes)[1][slot_of_point]
-        return SwapInputs(self.inputs.rho_b, self.inputs.grad_pk, self.inputs.c0, law(mean))
-
     def step(self, state: MillState, history: MillHistory) -> None:
+        """Advection, then every mechanism in turn on the new positions; the record."""
         began = time.perf_counter()
         state.advect()
-        n = state.step
-        if self.law is not None:
-            speed = np.take(self.fluctuating_velocity, state.point_of_slot(), out=self._slot_speed)
-            history.breaks[n] = self.law.crush(state.sizes, state.carried, speed, self.kin.dt, n)
-        if self.swaps is not None:
-            slot_of_point = state.slot_of_point()
-            passes = self.config.swap_passes
-            for p in range(passes):
-                self._swap_pass(state, history, slot_of_point, n, n * passes + p, passes)
+        for mechanism in self.mechanisms:
+            mechanism.advance(state, history)
         self._record(state, history)
-        history.wall_s[n] = time.perf_counter() - began
-
-    def _swap_pass(self, state, history, slot_of_point, n, counter, passes):
-        """One pass of Δt/passes; counter (the step when passes = 1) keys its draws and matching."""
-        report = self.swaps.advance(state.sizes, state.carried, self.kin.dt / passes, self.inputs, counter,
-                                    slot_of_point)
-        history.swaps[n] += report.swaps
-        history.max_substeps[n] = max(history.max_substeps[n], report.max_substeps)
-        history.mean_substeps[n] += report.mean_substeps / passes
-        history.cell_substeps[n] += report.mean_substeps * report.active * self.config.M
-        history.clipped_fraction[n] += report.clipped_fraction / passes
+        history.wall_s[state.step] = time.perf_counter() - began
 
     def _record(self, state: MillState, h: MillHistory) -> None:
         n = state.step
         if self.config.n_tracers:
-            row = state.carried[self.tracer_row]
-            if self._tracer_slot is None or self._tracer_step != n - 1 or not _follow_tracers(
-                    row, self._tracer_slot, state.point_of_slot(), state.slot_of_point(), self.graph.neighbour_start,
-                    self._neighbour_other):
-                self._tracer_slot = np.empty(self.config.n_tracers, dtype=np.int64)
-                _tracer_slots(row, self._tracer_slot)
-            self._tracer_step = n
-            h.tracer_point[n] = state.point_of_slot()[self._tracer_slot]
+            h.tracer_point[n] = self.tracers.points(state, self.tracer_row)
         hit = np.flatnonzero(h.output_steps == n)
         if hit.size:
             h.output_sizes[hit[0]] = state.at_points(state.sizes)
@@ -244,14 +195,18 @@ def _check_memory(solver: MillSolver) -> None:
 
 
 def run_mill(kin: KinematicsResult, config: MillConfig, checkpoint: Path | None = None,
-             stop_after_step: int | None = None, progress: bool = True) -> MillResult:
+             stop_after_step: int | None = None, progress: bool = True, *,
+             initial_sizes: np.ndarray | None = None, initial_colours: np.ndarray | None = None,
+             observer=None, label: str | None = None) -> MillResult:
     """Run (or resume) one mill. checkpoint: file written at the first whole revolution, then
     at a whole revolution once the loop has run CHECKPOINT_COST_RATIO times as long as the
     last write took (so writing costs at most 1/CHECKPOINT_COST_RATIO of the loop, and a kill
     loses about as little), and at the end; resumed at start; one made from another kinematics or config, or corrupt, or whose
     state is out of range, is refused naming it. The memory the run needs is estimated
     and checked first. stop_after_step ends the loop early (an interruption, for the
-    resume test)."""
+    resume test). initial_sizes and initial_colours (N, M) by point replace the feed (see
+    MillSolver.initial_state); observer(solver, state), when given, is called on the initial
+    state and after every step (how a scene reads the run as it goes: the lab drums' indices)."""
     solver = MillSolver(kin, config)
     _check_memory(solver)
     inputs_hash = stage_file.inputs_hash({"config": config.hash(), "kinematics": kin.checksum()})
@@ -265,17 +220,21 @@ def run_mill(kin: KinematicsResult, config: MillConfig, checkpoint: Path | None 
         if solver.operation is not None:
             solver.operation.restore(extra)
     if state is None:
-        state = solver.initial_state()
+        state = solver.initial_state(initial_sizes, initial_colours)
         history = solver.new_history(state)
+    if observer is not None:
+        observer(solver, state)
     last = solver.n_steps if stop_after_step is None else min(stop_after_step, solver.n_steps)
     per_revolution = solver.steps_per_revolution
     operation = solver.operation
     done = operation is not None and operation.finished(state.step)
     save_s = saved_at = None  # the last checkpoint write's duration, and when it ended
-    with progress_bar(solver.n_steps, f"mill M={config.M}", enabled=progress) as bar:
+    with progress_bar(solver.n_steps, label or f"mill M={config.M}", enabled=progress) as bar:
         while state.step < last and not done:
             solver.step(state, history)
             done = operation is not None and operation.after_step(state)
+            if observer is not None:
+                observer(solver, state)
             bar.update(state.step - bar.n)   # a resumed run starts past 0
             whole = int(state.step // per_revolution) != int((state.step - 1) // per_revolution)
             due = whole and (save_s is None or time.perf_counter() - saved_at >= CHECKPOINT_COST_RATIO * save_s)

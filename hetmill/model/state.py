@@ -6,9 +6,12 @@ which is one increment of that streamline's offset: slot j (local index
 j − start_k) sits at point start_k + (j − start_k + offset_k) mod N_k. The
 state is never copied to advect it.
 
-Arrays: sizes (N, M) m, carried (K, N, M): rows 0..K−1 are the crushing law's
-quenched properties followed by the tracer id (−1: not a tracer). Every cell
-has the same mass, so a cell count is a mass.
+Arrays: sizes (N, M) m, carried (K, N, M): the rows every cell carries with it through
+every swap. Their layout is the solver's (hetmill.model.solver.MillSolver): first the rows
+of each mechanism in the registry's order (a crushing law's quenched properties), then the
+tracer id (−1: not a tracer), then, when the run gives one, the colour label (lab drums),
+and last, in continuous operation, the step each cell was fed at. Every cell has the same
+mass, so a cell count is a mass.
 """
 from __future__ import annotations
 

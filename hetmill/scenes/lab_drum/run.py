@@ -29,12 +29,11 @@ from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
-from hetmill.common.progress import progress_bar
 from hetmill.common.ranges import out_of_range
 from hetmill.kinematics.pipeline import KinematicsResult
-from hetmill.model.mechanisms.swaps import PairScheme
+from hetmill.model.mechanisms.swaps import PairScheme, SwapTransport
 from hetmill.model.config import MillConfig
-from hetmill.model.solver import MillSolver
+from hetmill.model.solver import MillSolver, run_mill
 
 SCENES = ("mixing", "segregation")
 
@@ -133,7 +132,8 @@ def swap_pass_need(kin: KinematicsResult, config: LabDrumConfig, sizes: np.ndarr
     """Per edge, the passes per step that keep its swap bound at p_max (pair scheme,
     the initial state): bound · Δt / p_max."""
     solver = MillSolver(kin, config.mill_config(1))
-    inputs = solver.swap_inputs(solver.initial_state(sizes), np.arange(sizes.shape[0]))
+    transport = next(m for m in solver.mechanisms if isinstance(m, SwapTransport))
+    inputs = transport.inputs_at(solver.initial_state(sizes).sizes, np.arange(sizes.shape[0]))
     _, _, bound = PairScheme(solver.graph, config.seed).edge_rates(sizes, inputs)
     return bound * kin.dt / config.p_max
 
@@ -202,25 +202,27 @@ def _index_and_state(config, samples, core, sizes_by_point, colours_by_point):
 
 
 def run_lab_drum(kin: KinematicsResult, config: LabDrumConfig, progress: bool = False) -> LabDrumResult:
-    """Run one lab drum and record its index every 1/index_per_revolution revolution."""
+    """Run one lab drum on the mill's time loop and record its index every
+    1/index_per_revolution revolution (an observer of the loop)."""
     import time
 
     sizes, colours = initial_arrays(kin, config)
     passes, unresolved = resolve_swap_passes(kin, config, sizes)
-    solver = MillSolver(kin, config.mill_config(passes))
-    state = solver.initial_state(sizes, colours)
-    history = solver.new_history(state)
-    per_revolution = solver.steps_per_revolution
+    per_revolution = 2 * np.pi / kin.omega / kin.dt
+    n_steps = int(round(config.revolutions * per_revolution))
     diameter = 2 * float(np.max(np.hypot(*kin.domain_xy.T)))  # the domain reaches the shell
     samples = sample_ids(kin.point_xy, diameter, config.sample_bins)
     ring = np.repeat(np.arange(kin.n_streamlines), kin.streamline_n_points)
     core = ring >= kin.n_streamlines - kin.n_streamlines // 2   # ring 0 is the outermost
-    index_steps = set(np.round(np.arange(0, solver.n_steps / per_revolution + 1e-9, 1 / config.index_per_revolution)
-                               * per_revolution).astype(int).tolist()) | {solver.n_steps}
+    index_steps = set(np.round(np.arange(0, n_steps / per_revolution + 1e-9, 1 / config.index_per_revolution)
+                               * per_revolution).astype(int).tolist()) | {n_steps}
     state_steps = {int(round(r * per_revolution)): r for r in config.output_revolutions}
-    rows, states = [], {}
+    rows, states, colour_row = [], {}, []
 
-    def observe():
+    def observe(solver, state):
+        colour_row[:] = [solver.colour_row]
+        if state.step not in index_steps and state.step not in state_steps:
+            return
         colour_rows = state.at_points(state.carried[solver.colour_row]) if config.scene == "mixing" else None
         index, core_small, outer_small, value = _index_and_state(config, samples, core, state.at_points(state.sizes),
                                                                  colour_rows)
@@ -230,22 +232,17 @@ def run_lab_drum(kin: KinematicsResult, config: LabDrumConfig, progress: bool = 
             states[state_steps[state.step]] = value
 
     began = time.perf_counter()
-    observe()
-    label = f"{config.scene} drum M={config.M} seed={config.seed}"
-    with progress_bar(solver.n_steps, label, enabled=progress) as bar:
-        while state.step < solver.n_steps:
-            solver.step(state, history)
-            if state.step in index_steps or state.step in state_steps:
-                observe()
-            bar.update(state.step - bar.n)
+    result = run_mill(kin, config.mill_config(passes), progress=progress, initial_sizes=sizes, initial_colours=colours,
+                      observer=observe, label=f"{config.scene} drum M={config.M} seed={config.seed}")
     wall = time.perf_counter() - began
+    state = result.state
     table = np.array(rows)
     order = sorted(states)
     return LabDrumResult(config, table[:, 0], table[:, 1], table[:, 2], table[:, 3], np.array(order),
                          np.array([states[r] for r in order]),
-                         state.at_points(state.carried[solver.colour_row]) if config.scene == "mixing" else None,
-                         state.at_points(state.sizes), solver.n_steps, passes, wall,
-                         int(history.swaps.sum()), {"unresolved_edge_fraction": unresolved})
+                         state.at_points(state.carried[colour_row[0]]) if config.scene == "mixing" else None,
+                         state.at_points(state.sizes), result.n_steps, passes, wall,
+                         int(result.history.swaps.sum()), {"unresolved_edge_fraction": unresolved})
 
 
 # ------------------------------------------------------------------ calibration

@@ -16,8 +16,10 @@ stops a cell from breaking:
              when fines surround it, and sorting of the point unsettles the latter;
   annealed   ξ drawn anew at every impact, with the coordination law's cushion:
              only cushioning can stop crushing.
-A law is an object with `n_properties` (carried rows, STRENGTH first), and two
-methods, `initial_properties` and `crush`; the time loop knows nothing else.
+A law is a registered `LawShape` (`register_law`): one line gives a new name to a new
+combination of the kernel's switches. `KineticCrushing` runs the named law as a mechanism
+of the time loop (hetmill.model.mechanisms.base): it owns the law's carried rows
+(STRENGTH first) and reads v' at the points.
 """
 from __future__ import annotations
 
@@ -25,6 +27,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from hetmill.model.mechanisms.base import Mechanism
 from hetmill.model.mechanisms.crushing.kernel import (DAMAGE, IMPACT_FACTOR, STRENGTH, crush_step,
                                                 draw_properties)
 from hetmill.model.rng import STREAM_CRUSH, STREAM_INIT, step_key
@@ -47,17 +50,21 @@ class LawShape:
         return 3 if self.damage else 1 + int(self.quenched_xi)
 
 
-LAWS = {
-    "quenched": LawShape(quenched_xi=True, point_cushion=False, constants=()),
-    "damage": LawShape(quenched_xi=True, point_cushion=False, constants=("damage_exponent",)),
-    "coordination": LawShape(quenched_xi=True, point_cushion=True, constants=("protection_ratio",)),
-    "annealed": LawShape(quenched_xi=False, point_cushion=True, constants=("protection_ratio",)),
-}
+LAWS: dict[str, LawShape] = {}
+
+
+def register_law(name: str, shape: LawShape) -> None:
+    """Make `crushing_law: {model: name}` run the kernel with `shape`'s switches."""
+    if name in LAWS:
+        raise ValueError(f"crushing law {name!r} is registered already")
+    LAWS[name] = shape
+
+
+register_law("quenched", LawShape(quenched_xi=True, point_cushion=False, constants=()))
+register_law("damage", LawShape(quenched_xi=True, point_cushion=False, constants=("damage_exponent",)))
+register_law("coordination", LawShape(quenched_xi=True, point_cushion=True, constants=("protection_ratio",)))
+register_law("annealed", LawShape(quenched_xi=False, point_cushion=True, constants=("protection_ratio",)))
 DEFAULT_MODEL = "coordination"
-# Constants that belong to some law only (the rest are Table 3's, shared by all).
-_LAW_CONSTANTS = {name for shape in LAWS.values() for name in shape.constants}
-# Rows of the quenched law (kept for callers that build its carried array by hand).
-N_PROPERTIES = LAWS["quenched"].n_properties
 
 
 @dataclass(frozen=True)
@@ -108,23 +115,46 @@ class CrushingParameters:
             raise ValueError(f"crushing_law: unknown keys {sorted(unknown)}; known: {sorted(known)}")
         model = values.get("model", DEFAULT_MODEL)
         if model in LAWS:
-            foreign = (set(values) & _LAW_CONSTANTS) - set(LAWS[model].constants)
+            law_constants = {name for shape in LAWS.values() for name in shape.constants}  # the rest are Table 3's
+            foreign = (set(values) & law_constants) - set(LAWS[model].constants)
             if foreign:
                 raise ValueError(f"crushing_law: {sorted(foreign)} not used by model {model!r} "
                                  f"(its own constants: {list(LAWS[model].constants) or 'none'})")
         return cls(**values)
 
 
-class KineticCrushing:
-    """One named law (parameters.model) behind the two-method interface."""
+class KineticCrushing(Mechanism):
+    """One named law (parameters.model) as a mechanism of the time loop."""
 
-    def __init__(self, parameters: CrushingParameters, seed: int):
+    name = "crushing"
+
+    def __init__(self, parameters: CrushingParameters, seed: int, fluctuating_velocity: np.ndarray | None = None,
+                 dt: float = 0.0):
         self.p = parameters
         self.shape = parameters.shape
-        self.n_properties = self.shape.n_properties
+        self.n_properties = self.n_rows = self.shape.n_properties
         self.seed = int(seed)
+        self.fluctuating_velocity, self.dt = fluctuating_velocity, dt  # v' by point (m/s), the step (s)
         self._breaks = np.zeros(0, dtype=np.int64)  # breaks per slot of the last step
         self._per_slot = np.zeros((3, 0))  # v', a_v v'^b_v and v'/n of every slot: filled anew every step
+        self._slot_speed = np.zeros(0)     # v' where each slot sits
+
+    @classmethod
+    def point_fields(cls, config) -> tuple[str, ...]:
+        return ("fluctuating_velocity",) if config.crushing else ()
+
+    @classmethod
+    def build(cls, config, kin, graph) -> "KineticCrushing | None":
+        if not config.crushing:
+            return None
+        return cls(CrushingParameters.from_dict({"rho_m": kin.rho_m, **config.crushing_law}), config.seed,
+                   kin.point_fields["fluctuating_velocity"], kin.dt)
+
+    def advance(self, state, history) -> None:
+        if self._slot_speed.shape[0] != state.sizes.shape[0]:
+            self._slot_speed = np.empty(state.sizes.shape[0])
+        speed = np.take(self.fluctuating_velocity, state.point_of_slot(), out=self._slot_speed)
+        history.breaks[state.step] = self.crush(state.sizes, state.carried[self.rows], speed, self.dt, state.step)
 
     def initial_properties(self, sizes: np.ndarray, out: np.ndarray) -> None:
         """Fill this law's rows of out (σ_c; ξ when quenched; D = 0 when damaging)."""
@@ -159,5 +189,5 @@ def make_law(values: dict, seed: int) -> KineticCrushing:
     return KineticCrushing(CrushingParameters.from_dict(values), seed)
 
 
-__all__ = ["CrushingParameters", "KineticCrushing", "LAWS", "DEFAULT_MODEL", "N_PROPERTIES", "STRENGTH",
-           "IMPACT_FACTOR", "DAMAGE", "make_law"]
+__all__ = ["CrushingParameters", "KineticCrushing", "LAWS", "DEFAULT_MODEL", "STRENGTH", "IMPACT_FACTOR", "DAMAGE",
+           "make_law", "register_law"]

@@ -34,23 +34,11 @@ clipped fraction is reported.
 """
 from __future__ import annotations
 
-import numpy as np
-
-from hetmill.common.graph import CellGraph
 from hetmill.model.mechanisms.swaps.common import MAX_SUBSTEPS, StepReport, SwapInputs, SwapScheme
 from hetmill.model.mechanisms.swaps.pair import PairScheme
 from hetmill.model.mechanisms.swaps.paper import PaperScheme
+from hetmill.model.mechanisms.swaps.schemes import SCHEMES, make_scheme
+from hetmill.model.mechanisms.swaps.transport import SwapTransport
 
-SCHEMES = ("pair", "paper")
 __all__ = ["MAX_SUBSTEPS", "SCHEMES", "PairScheme", "PaperScheme", "StepReport", "SwapInputs", "SwapScheme",
-           "make_scheme"]
-
-
-def make_scheme(name: str, graph: CellGraph, seed: int, M: int, size_range, n_species: int = 0, **options):
-    """The swap scheme `name` ("pair" or "paper") for states of M cells per point."""
-    if name == "pair":
-        return PairScheme(graph, seed, **options)
-    if name == "paper":
-        n_bins = max(int(round(np.sqrt(M))), n_species, 1)
-        return PaperScheme(graph, seed, n_bins, tuple(size_range), **options)
-    raise ValueError(f"unknown scheme {name!r}; choose one of {SCHEMES}")
+           "SwapTransport", "make_scheme"]
