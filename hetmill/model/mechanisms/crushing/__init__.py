@@ -29,7 +29,7 @@ import numpy as np
 
 from hetmill.model.mechanisms.base import Mechanism
 from hetmill.model.mechanisms.crushing.kernel import (DAMAGE, IMPACT_FACTOR, STRENGTH, crush_step,
-                                                draw_properties)
+                                                      draw_properties, law_constants)
 from hetmill.model.rng import STREAM_CRUSH, STREAM_INIT, step_key
 
 
@@ -138,6 +138,11 @@ class KineticCrushing(Mechanism):
         self._breaks = np.zeros(0, dtype=np.int64)  # breaks per slot of the last step
         self._per_slot = np.zeros((3, 0))  # v', a_v v'^b_v and v'/n of every slot: filled anew every step
         self._slot_speed = np.zeros(0)     # v' where each slot sits
+        p, shape = parameters, self.shape
+        self._constants = law_constants(p.rho_m, p.min_breakable_size, p.fragment_shape, p.fragment_scale,
+                                        p.strength_reference, p.reference_size, p.strength_modulus,
+                                        p.velocity_modulus, p.protection_ratio if shape.point_cushion else np.inf,
+                                        p.damage_exponent if shape.damage else 0.0)
 
     @classmethod
     def point_fields(cls, config) -> tuple[str, ...]:
@@ -177,10 +182,7 @@ class KineticCrushing(Mechanism):
         speed_scale *= p.impact_speed_coefficient
         np.divide(v, p.free_path_ratio, out=strike_rate)
         crush_step(sizes, carried, speed_scale, strike_rate, dt, step_key(self.seed, step, STREAM_CRUSH),
-                   p.rho_m, p.min_breakable_size, p.fragment_shape, p.fragment_scale, p.strength_reference,
-                   p.reference_size, p.strength_modulus, p.velocity_modulus, shape.quenched_xi, shape.point_cushion,
-                   p.protection_ratio if shape.point_cushion else np.inf,
-                   p.damage_exponent if shape.damage else 0.0, self._breaks)
+                   self._constants, shape.quenched_xi, shape.point_cushion, self._breaks)
         return int(self._breaks.sum())
 
 

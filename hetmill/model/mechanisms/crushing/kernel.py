@@ -37,6 +37,16 @@ DRAWS = 4
 _NEGLIGIBLE_EXPONENT = 40.0
 # Work units of a step (fixed: the result does not depend on the thread count).
 N_CHUNKS = 64
+# The law's constants, packed in this order into one float64 array for the step kernel
+# (law_constants below): the kernel's signature stays short and the same for every law.
+(RHO_M, S_MIN, FRAGMENT_SHAPE, FRAGMENT_SCALE, SIGMA_REF, S_REF, W_S, W_V, PROTECTION_RATIO,
+ DAMAGE_EXPONENT) = range(10)
+
+
+def law_constants(rho_m, s_min, k, lam, sigma_ref, s_ref, w_s, w_v, protection_ratio, gamma) -> np.ndarray:
+    """The constants of crush_step in their packed order (gamma = 0: no damage; protection_ratio
+    = inf: no cushion cut-off)."""
+    return np.array([rho_m, s_min, k, lam, sigma_ref, s_ref, w_s, w_v, protection_ratio, gamma], dtype=np.float64)
 
 
 @njit(inline="always", cache=True, error_model="numpy")
@@ -91,9 +101,12 @@ def damage_increment(load_ratio, gamma):
 
 
 @njit(cache=True, error_model="numpy")
-def _crush_slot(sizes, carried, i, speed_scale, strike_rate, dt, key, rho_m, s_min, k, lam, sigma_ref, s_ref,
-                w_s, w_v, quenched_xi, point_cushion, protection_ratio, gamma, below_one):
+def _crush_slot(sizes, carried, i, speed_scale, strike_rate, dt, key, constants, quenched_xi, point_cushion,
+                below_one):
     """One step of the law on slot i (see crush_step); returns its breaks."""
+    rho_m, s_min, k, lam = constants[RHO_M], constants[S_MIN], constants[FRAGMENT_SHAPE], constants[FRAGMENT_SCALE]
+    sigma_ref, s_ref, w_s, w_v = constants[SIGMA_REF], constants[S_REF], constants[W_S], constants[W_V]
+    protection_ratio, gamma = constants[PROTECTION_RATIO], constants[DAMAGE_EXPONENT]
     n_cells = sizes.shape[1]
     if strike_rate[i] <= 0.0:
         return 0
@@ -164,10 +177,9 @@ def _crush_slot(sizes, carried, i, speed_scale, strike_rate, dt, key, rho_m, s_m
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
-def crush_step(sizes, carried, speed_scale, strike_rate, dt, key, rho_m, s_min, k, lam, sigma_ref, s_ref,
-               w_s, w_v, quenched_xi, point_cushion, protection_ratio, gamma, breaks):
+def crush_step(sizes, carried, speed_scale, strike_rate, dt, key, constants, quenched_xi, point_cushion, breaks):
     """One step of the law on every slot. speed_scale[i] = a_v (v'/1 m/s)^b_v and
-    strike_rate[i] = v'/n at the point where slot i sits. gamma = 0: no damage.
+    strike_rate[i] = v'/n at the point where slot i sits; constants: law_constants(...).
     breaks[i] (out): breaks of slot i.
 
     Draws are counter-based (keyed by cell), so skipping one changes no other. With
@@ -178,9 +190,8 @@ def crush_step(sizes, carried, speed_scale, strike_rate, dt, key, rho_m, s_min, 
     into contiguous blocks would give to one thread."""
     n_slots = sizes.shape[0]
     # F(1) of the fragment Weibull: X is drawn from (0, F(1)) of its CDF, i.e. truncated to (0, 1)
-    below_one = 1.0 - np.exp(-(1.0 / lam) ** k)
+    below_one = 1.0 - np.exp(-(1.0 / constants[FRAGMENT_SCALE]) ** constants[FRAGMENT_SHAPE])
     for unit in prange(N_CHUNKS):
         for i in range(unit, n_slots, N_CHUNKS):
-            breaks[i] = _crush_slot(sizes, carried, i, speed_scale, strike_rate, dt, key, rho_m, s_min, k, lam,
-                                    sigma_ref, s_ref, w_s, w_v, quenched_xi, point_cushion, protection_ratio, gamma,
-                                    below_one)
+            breaks[i] = _crush_slot(sizes, carried, i, speed_scale, strike_rate, dt, key, constants, quenched_xi,
+                                    point_cushion, below_one)
