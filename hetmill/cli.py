@@ -49,6 +49,7 @@ def _validation_summary(args) -> int:
 
 def _mill(args) -> int:
     import time
+    from dataclasses import asdict
     from pathlib import Path
 
     from hetmill.kinematics.pipeline import KinematicsResult
@@ -73,7 +74,7 @@ def _mill(args) -> int:
     power_kw = mill_power_kw(args.dem_summary) if args.dem_summary else None
     info = write_outputs(result, out, time.perf_counter() - began, animation=not args.no_animation,
                          power_kw=power_kw, run=args.run_name or out.name)
-    write_run_json(out, {"mill": config.__dict__ | {"output_revolutions": list(config.output_revolutions)},
+    write_run_json(out, {"mill": asdict(config) | {"output_revolutions": list(config.output_revolutions)},
                          "kinematics": str(kinematics_path)})
     print(f"revolutions={info['revolutions']:.3g} steps={info['n_steps']} wall_s={info['wall_s_loop']:.1f} "
           f"substeps_max={info['substeps_max']} cell_substeps_per_s={info['cell_substeps_per_s']:.3g} "

@@ -1,109 +1,140 @@
-"""One mill run's parameters (docs/model.md): SI inside; keys that are not SI name their unit."""
+"""One mill run's parameters (docs/model.md): SI inside; keys that are not SI name their unit.
+Each field's unit, range (or choices), default and doc are its metadata
+(hetmill.common.parameters), which checks a run and generates the mill sections of the
+config schema (python -m hetmill.model.schema --write)."""
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, replace
+from functools import cached_property
 
-import numpy as np
-
+from hetmill.common.parameters import check_fields, param
 from hetmill.common.provenance import params_hash
-from hetmill.common.ranges import out_of_range
 from hetmill.model.mechanisms.crushing import CrushingParameters
 
-
-# allowed Python types of each MillConfig annotation (a whole number is a float too)
-_NUMBER = (int, float, np.integer, np.floating)
-_FIELD_TYPES = {"int": (int, np.integer), "bool": (bool,), "str": (str,), "float": _NUMBER,
-                "float | None": _NUMBER, "tuple": (tuple,), "dict": (dict,)}
+_POSITIVE = "(0, inf)"
+_FRACTION = "(0, 1]"
 
 
 @dataclass(frozen=True)
 class MillConfig:
     """One mill run. SI inside; keys that are not SI name their unit."""
 
-    M: int = 100
-    seed: int = 1
-    crushing: bool = True
-    segregation: bool = True
-    mixing: bool = True
-    scheme: str = "pair"                 # swap scheme of SPEC §3
-    exact_substeps: bool = True          # pair scheme: closed-form limit of the sub-steps
-    p_max: float = 0.5                   # largest swap probability per (sub-)step
-    swap_passes: int = 1                 # segregation + mixing passes per advection step, each Δt/n
-    revolutions: float = 13.0            # used when no operating point is given
-    throughput_t_per_h: float | None = None   # operating point: all three or none
-    speed_rpm: float | None = None
-    charge_mass_t: float | None = None        # the whole 3-D mill's charge, not the DEM slab
-    output_revolutions: tuple = (0.0, 0.25, 1.0, 4.0, 13.0)
-    frames_per_revolution: int = 4       # d50 field frames for the animation
-    feed_size_min_mm: float = 10.0
-    feed_size_max_mm: float = 250.0
-    c0_per_s: float = 0.05               # segregation rate c_o (Table 3)
-    mixing_l: float = 10.0               # l of Eq. 9 (Table 3)
-    grate_size_mm: float = 50.0
-    n_tracers: int = 12
-    crushing_law: dict = field(default_factory=dict)  # `model` and CrushingParameters overrides (SI)
-    operation: str = "batch"             # batch: one charge; continuous: throughput through the grate every step
-    grate_open_radius_fraction: float = 0.667   # continuous: cells this far out (of R) can reach the grate (2/3)
-    steady_tolerance: float = 0.02       # continuous: largest change of % passing / 100 over a residence time
-    steady_age_tolerance: float = 0.02   # continuous: largest change of the hold-up's mean age over a residence time τ, in τ
-    pebble_port_mm: float | None = None  # continuous: pebble ports of this size in the grate (None: none)
-    pebble_port_open_fraction: float = 0.1   # continuous: share of the grate's open area in pebble ports
-    product_window_residence_times: float = 2.0  # continuous: product accumulated over this many mean residence times
-    max_revolutions: float = 300.0       # continuous: end of the run if it never gets steady
-
-    RANGES = {"M": "[1, 100000]", "seed": "[0, inf)", "swap_passes": "[1, 10000]", "revolutions": "(0, 1000]",
-              "frames_per_revolution": "[1, 200]", "grate_size_mm": "(0, inf)", "n_tracers": "[0, 10000]",
-              "grate_open_radius_fraction": "[0, 1)", "steady_tolerance": "(0, 1]",
-              "steady_age_tolerance": "(0, 1]", "pebble_port_mm": "(0, inf)", "pebble_port_open_fraction": "(0, 1]",
-              "product_window_residence_times": "(0, inf)", "max_revolutions": "(0, 100000]"}
+    M: int = param(100, range="[1, 100000]", doc="heterarchical cells per material point")
+    seed: int = param(1, range="[0, inf)", doc="seed of the run's random streams")
+    crushing: bool = param(True, doc="SPEC section 4 crushing on/off")
+    segregation: bool = param(True, doc="segregation on/off")
+    mixing: bool = param(True, doc="mixing on/off")
+    scheme: str = param("pair", choices=("pair", "paper"), doc="swap scheme of SPEC section 3")
+    exact_substeps: bool = param(True, doc="pair scheme: closed-form limit of the sub-steps (one draw per pair)")
+    p_max: float = param(0.5, range=_FRACTION, doc="largest swap probability per sub-step")
+    swap_passes: int = param(1, range="[1, 10000]",
+                             doc="segregation + mixing passes per advection step, each of dt/n "
+                                 "(the lab drums' flowing layer needs several)")
+    revolutions: float = param(13.0, range="(0, 1000]", doc="revolutions when no operating point is given")
+    throughput_t_per_h: float | None = param(None, range=_POSITIVE, unit="t/h",
+                                             doc="operating point (all three or none): throughput")
+    speed_rpm: float | None = param(None, range=_POSITIVE, unit="rpm", doc="operating point: mill speed")
+    charge_mass_t: float | None = param(None, range=_POSITIVE, unit="t",
+                                        doc="operating point: charge of the whole 3-D mill, not the DEM slab")
+    output_revolutions: tuple = param((0.0, 0.25, 1.0, 4.0, 13.0), range="[0, inf)",
+                                      doc="revolutions of the PSD and d50 snapshots, within the run")
+    frames_per_revolution: int = param(4, range="[1, 200]", doc="d50 animation frames per revolution")
+    feed_size_min_mm: float = param(10.0, range=_POSITIVE, unit="mm",
+                                    doc="smallest feed size (at most feed_size_max_mm), log-uniform feed")
+    feed_size_max_mm: float = param(250.0, range=_POSITIVE, unit="mm", doc="largest feed size")
+    c0_per_s: float = param(0.05, range=_POSITIVE, unit="1/s", doc="segregation rate c_o (Table 3)")
+    mixing_l: float = param(10.0, range=_POSITIVE, doc="l of Eq. 9 (Table 3), dimensionless")
+    grate_size_mm: float = param(50.0, range=_POSITIVE, unit="mm", doc="grate aperture s_g")
+    n_tracers: int = param(12, range="[0, 10000]", doc="tracer cells followed every step")
+    crushing_law: dict = param(default_factory=dict, keys=CrushingParameters,
+                               doc="the crushing law and its constants (SI; docs/crushing.md); "
+                                   "Table 3 values by default")
+    operation: str = param("batch", choices=("batch", "continuous"),
+                           doc="batch: one charge screened at the end; continuous: the throughput through the "
+                               "grate every step (docs/engineering.md)")
+    grate_open_radius_fraction: float = param(0.667, range="[0, 1)",
+                                              doc="continuous: cells at points at least this fraction of the "
+                                                  "radius from the axis can reach the grate (2/3)")
+    steady_tolerance: float = param(0.02, range=_FRACTION,
+                                    doc="continuous: steady when no sieve's passing fraction changed by more "
+                                        "than this over one mean residence time")
+    steady_age_tolerance: float = param(0.02, range=_FRACTION,
+                                        doc="continuous: and the hold-up's mean age changed by at most this many "
+                                            "mean residence times over the last one")
+    pebble_port_mm: float | None = param(None, range=_POSITIVE, unit="mm",
+                                         doc="continuous: pebble ports of this size (above grate_size_mm) in the "
+                                             "grate; their oversize leaves as a pebble stream (null: no ports)")
+    pebble_port_open_fraction: float = param(0.1, range=_FRACTION,
+                                             doc="continuous: share of the grate's open area in pebble ports")
+    product_window_residence_times: float = param(2.0, range=_POSITIVE,
+                                                  doc="continuous: product accumulated over this many mean "
+                                                      "residence times once steady")
+    max_revolutions: float = param(300.0, range="(0, 100000]", doc="continuous: end of a run that never gets steady")
 
     def __post_init__(self):
         if isinstance(self.seed, (list, tuple)):
             raise ValueError(f"mill: seed must be an integer (got {self.seed!r}; for an ensemble give the run "
                              "`seeds: [...]`, which the pipeline expands)")
-        for f in fields(self):  # types first: a string "0.3" or "abc" is named, not compared
-            value = getattr(self, f.name)
-            allowed = _FIELD_TYPES[f.type]
-            if value is None and "None" in f.type:
-                continue
-            if isinstance(value, bool) != (allowed == (bool,)) or not isinstance(value, allowed):
-                raise ValueError(f"mill: {f.name} must be {f.type.replace(' | None', ' or null')} (got {value!r})")
-            if isinstance(value, (float, np.floating)) and not np.isfinite(value):
-                raise ValueError(f"mill: {f.name} must be finite (got {value})")
-        if self.scheme not in ("pair", "paper"):
-            raise ValueError(f"mill: scheme must be 'pair' or 'paper' (got {self.scheme!r})")
-        problems = out_of_range(self.__dict__, self.RANGES)
-        if problems:
-            raise ValueError("mill: " + "; ".join(problems))
+        check_fields(self, "mill")
+        self._check_rules()
+
+    def _check_rules(self):
+        """The rules across fields, which no field's own range can say."""
         op = (self.throughput_t_per_h, self.speed_rpm, self.charge_mass_t)
-        if any(v is not None for v in op) and not all(v is not None and v > 0 for v in op):
+        if any(v is not None for v in op) and not all(v is not None for v in op):
             raise ValueError("mill: the operating point needs throughput_t_per_h, speed_rpm and charge_mass_t, "
-                             f"all positive (got {op})")
-        if self.operation not in ("batch", "continuous"):
-            raise ValueError(f"mill: operation must be 'batch' or 'continuous' (got {self.operation!r})")
-        if self.operation == "continuous":
-            if self.throughput_t_per_h is None:
-                raise ValueError("mill: operation 'continuous' needs the operating point "
-                                 "(throughput_t_per_h, speed_rpm, charge_mass_t)")
+                             f"all three or none (got {op})")
+        if self.operation == "continuous" and self.throughput_t_per_h is None:
+            raise ValueError("mill: operation 'continuous' needs the operating point "
+                             "(throughput_t_per_h, speed_rpm, charge_mass_t)")
         if self.pebble_port_mm is not None:
             if self.operation != "continuous":
                 raise ValueError("mill: pebble_port_mm is a grate of continuous operation (operation: continuous)")
             if not self.pebble_port_mm > self.grate_size_mm:
                 raise ValueError(f"mill: pebble_port_mm {self.pebble_port_mm} must exceed grate_size_mm "
                                  f"{self.grate_size_mm} (the ports pass what the grate holds back)")
-        if not self.revolutions > 0:
-            raise ValueError(f"mill: revolutions must be positive (got {self.revolutions})")
-        if not 0 < self.feed_size_min_mm <= self.feed_size_max_mm:
-            raise ValueError("mill: need 0 < feed_size_min_mm <= feed_size_max_mm")
-        for key in ("c0_per_s", "mixing_l"):
-            value = getattr(self, key)
-            if not value > 0:
-                raise ValueError(f"mill: {key} must be positive (got {value})")
-        if not 0 < self.p_max <= 1:
-            raise ValueError(f"mill: p_max must lie in (0, 1] (got {self.p_max})")
-        if not all(np.isfinite(r) and r >= 0 for r in self.output_revolutions):
-            raise ValueError(f"mill: output_revolutions must be finite and non-negative (got {self.output_revolutions})")
-        CrushingParameters.from_dict(self.crushing_law)  # fail early on a bad key
+        if not self.feed_size_min_mm <= self.feed_size_max_mm:
+            raise ValueError(f"mill: need feed_size_min_mm <= feed_size_max_mm (got {self.feed_size_min_mm} "
+                             f"and {self.feed_size_max_mm})")
+        self.crushing_parameters  # parsed once, here: a bad key fails early
+
+    def _check_outputs_within_run(self):
+        """A snapshot past the end would silently be the last state: refused from a config
+        (the Python API clips, for short benchmark runs). A continuous run lasts until its
+        product window is full, at most max_revolutions."""
+        end = self.max_revolutions if self.operation == "continuous" else self.residence_revolutions()
+        late = [r for r in self.output_revolutions if r > end * (1 + 1e-9)]
+        if late:
+            raise ValueError(f"mill: output_revolutions {late} lie beyond the run's {end:.6g} revolutions "
+                             "(revolutions, or the operating point's residence time)")
+
+    @cached_property
+    def crushing_parameters(self) -> CrushingParameters:
+        """`crushing_law` parsed; its rho_m is the default unless the law sets it (crushing_parameters_for)."""
+        return CrushingParameters.from_dict(self.crushing_law)
+
+    def crushing_parameters_for(self, rho_m: float) -> CrushingParameters:
+        """The law's parameters with the kinematics' rock density, unless `crushing_law` sets rho_m."""
+        if "rho_m" in self.crushing_law:
+            return self.crushing_parameters
+        return replace(self.crushing_parameters, rho_m=rho_m)
+
+    @property
+    def grate_size_m(self) -> float:
+        return self.grate_size_mm * 1e-3
+
+    @property
+    def feed_size_min_m(self) -> float:
+        return self.feed_size_min_mm * 1e-3
+
+    @property
+    def feed_size_max_m(self) -> float:
+        return self.feed_size_max_mm * 1e-3
+
+    @property
+    def pebble_port_m(self) -> float | None:
+        """None when the grate has no pebble ports."""
+        return None if self.pebble_port_mm is None else self.pebble_port_mm * 1e-3
 
     @classmethod
     def from_dict(cls, values: dict) -> "MillConfig":
@@ -119,14 +150,7 @@ class MillConfig:
                 raise ValueError(f"mill: output_revolutions must be a list of numbers (got {revolutions!r})")
             values["output_revolutions"] = tuple(float(r) for r in revolutions)
         config = cls(**values)
-        # a snapshot past the end would silently be the last state: refused from a config
-        # (the Python API clips, for short benchmark runs)
-        # a continuous run lasts until its product window is full, at most max_revolutions
-        end = config.max_revolutions if config.operation == "continuous" else config.residence_revolutions()
-        late = [r for r in config.output_revolutions if r > end * (1 + 1e-9)]
-        if late:
-            raise ValueError(f"mill: output_revolutions {late} lie beyond the run's {end:.6g} revolutions "
-                             "(revolutions, or the operating point's residence time)")
+        config._check_outputs_within_run()
         return config
 
     def residence_revolutions(self) -> float:

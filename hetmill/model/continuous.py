@@ -155,8 +155,8 @@ class ContinuousOperation:
         self.window_steps = int(round(c.product_window_residence_times * self.residence_steps))
         self.lag_checks = max(1, int(round(self.residence_steps / steps_per_revolution)))
         self.max_steps = max_steps
-        self._grate_m = c.grate_size_mm * 1e-3
-        self._pebble_m = c.pebble_port_mm * 1e-3 if c.pebble_port_mm is not None else 0.0
+        self._grate_m = c.grate_size_m
+        self._pebble_m = c.pebble_port_m if c.pebble_port_mm is not None else 0.0
         self._pebble_fraction = c.pebble_port_open_fraction if c.pebble_port_mm is not None else 0.0
         if self.window_steps >= max_steps:
             raise ValueError(f"mill: max_revolutions {c.max_revolutions} is shorter than the product window "
@@ -199,7 +199,7 @@ class ContinuousOperation:
     def _exchange(self, state, n: int, wanted: int):
         c = self.config
         found = _select_discharge(state.sizes, state.carried[self.tracer_row], state.offsets, state.streamline_start,
-                                  self.eligible_point, c.grate_size_mm * 1e-3,
+                                  self.eligible_point, c.grate_size_m,
                                   step_key(c.seed, n, STREAM_DISCHARGE), wanted,
                                   self._heap_key, self._heap_slot, self._heap_z, self._pebble_m, self._pebble_fraction)
         slot, z = self._heap_slot[:found], self._heap_z[:found]
@@ -212,7 +212,7 @@ class ContinuousOperation:
             self.product_count = end
         key = step_key(c.seed, n, STREAM_FEED)
         fresh = self._fresh[:, :found]
-        _feed_sizes(fresh[0], key, np.log(c.feed_size_min_mm * 1e-3), np.log(c.feed_size_max_mm * 1e-3))
+        _feed_sizes(fresh[0], key, np.log(c.feed_size_min_m), np.log(c.feed_size_max_m))
         state.sizes[slot, z] = fresh[0]
         if self._feed_law is not None:
             properties = np.zeros((self.law.n_properties, 1, found))

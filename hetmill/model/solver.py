@@ -34,7 +34,7 @@ from hetmill.model.checkpoint import checkpoint_arrays, resumed_history
 from hetmill.model.config import MillConfig
 from hetmill.model.continuous import ContinuousOperation
 from hetmill.model.history import MillHistory, _follow_tracers, _tracer_cells, _tracer_slots
-from hetmill.model.mechanisms.crushing import CrushingParameters, KineticCrushing
+from hetmill.model.mechanisms.crushing import KineticCrushing
 from hetmill.model.mechanisms.mixing import Diffusivity
 from hetmill.model.mechanisms.segregation import point_size_statistics
 from hetmill.model.mechanisms.swaps import SwapInputs, make_scheme
@@ -91,7 +91,7 @@ class MillSolver:
             raise ValueError(f"mill: speed_rpm {config.speed_rpm} is not the kinematics' speed "
                              f"{kin.omega * 60 / (2 * np.pi):.4g} rpm (the DEM's): continuous operation runs in real time")
         f = kin.point_fields
-        law = KineticCrushing(CrushingParameters.from_dict({"rho_m": kin.rho_m, **config.crushing_law}), config.seed)
+        law = KineticCrushing(config.crushing_parameters_for(kin.rho_m), config.seed)
         self.law = law if config.crushing else None
         # carried rows: the chosen law's properties (even with crushing off, so the layout
         # depends on the config only), then the tracer id (−1: none), then the colour label
@@ -101,7 +101,7 @@ class MillSolver:
         self.fluctuating_velocity = f["fluctuating_velocity"] if config.crushing else None
         self.grad_pk = np.column_stack([f["grad_pk_x"], f["grad_pk_y"]]) if config.segregation else None
         # the paper scheme's log bins must hold fragments far below the feed's smallest size
-        size_range = (1e-5, config.feed_size_max_mm * 1e-3)
+        size_range = (1e-5, config.feed_size_max_m)
         options = {"exact_substeps": config.exact_substeps} if config.scheme == "pair" else {}
         self.swaps = (make_scheme(config.scheme, self.graph, config.seed, config.M, size_range,
                                   p_max=config.p_max, **options)
@@ -125,7 +125,7 @@ class MillSolver:
         c = self.config
         n_carried = self.tracer_row + (1 if colours is None else 2) + (self.operation is not None)
         if sizes is None:
-            state = MillState.feed(self.kin.streamline_start, c.M, (c.feed_size_min_mm * 1e-3, c.feed_size_max_mm * 1e-3),
+            state = MillState.feed(self.kin.streamline_start, c.M, (c.feed_size_min_m, c.feed_size_max_m),
                                    n_carried, c.seed)
         else:
             state = MillState.from_sizes(self.kin.streamline_start, sizes, n_carried)

@@ -45,7 +45,7 @@ def streams(result: MillResult) -> dict:
     h, c = result.history, result.config
     final = h.output_sizes[-1]
     if result.operation is None:
-        product = (final, pass_probability(final, c.grate_size_mm * 1e-3))
+        product = (final, pass_probability(final, c.grate_size_m))
     else:
         product = (result.operation.product(), None)
     return {"feed": (h.output_sizes[0], None), "holdup": (final, None), "product": product}
@@ -334,7 +334,7 @@ def write_continuous(result: MillResult, out: Path) -> tuple[Path, Path, Path]:
     sizes = op.discharged_sizes()
     rtd = pd.DataFrame({"age_s": ages, "size_mm": sizes * 1e3})
     if result.config.pebble_port_mm is not None:
-        rtd["stream"] = np.where(sizes < result.config.grate_size_mm * 1e-3, "product", "pebble")
+        rtd["stream"] = np.where(sizes < result.config.grate_size_m, "product", "pebble")
     rtd.to_csv(rtd_csv, index=False, float_format="%.6g")
     history = pd.DataFrame(100 * op.holdup_passing, columns=[f"passing_{s:.4g}_mm" for s in op.sieves_mm])
     history.insert(0, "revolution", op.check_steps / result.steps_per_revolution)

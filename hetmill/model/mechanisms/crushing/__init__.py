@@ -21,7 +21,7 @@ methods, `initial_properties` and `crush`; the time loop knows nothing else.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -60,59 +60,8 @@ _LAW_CONSTANTS = {name for shape in LAWS.values() for name in shape.constants}
 N_PROPERTIES = LAWS["quenched"].n_properties
 
 
-@dataclass(frozen=True)
-class CrushingParameters:
-    """Table 3 of the paper (SI) and each law's own constants. Every value is a
-    config key of the same name under `crushing_law:`."""
-
-    model: str = DEFAULT_MODEL
-    rho_m: float = 2500.0               # rock density, kg/m³
-    free_path_ratio: float = 0.05       # n: mean free path / grain size
-    fragment_shape: float = 4.0         # k of the fragment-size Weibull
-    fragment_scale: float = 1.0         # λ of the fragment-size Weibull
-    strength_reference: float = 50.0e3  # σ^m at s^m, Pa
-    reference_size: float = 0.010       # s^m, m
-    strength_modulus: float = 2.0       # w_s
-    velocity_modulus: float = 6.0       # w_v
-    impact_speed_coefficient: float = 1.5   # a_v, m/s
-    impact_speed_exponent: float = 0.4      # b_v
-    min_breakable_size: float = 0.001   # s_min, m
-    damage_exponent: float = 5.0        # damage: Tavares–King γ (D_n ∝ e^(2γ/5))
-    protection_ratio: float = 2.0       # coordination, annealed: r_c, χ = 0 for s > r_c × Sauter mean
-
-    def __post_init__(self):
-        if self.model not in LAWS:
-            raise ValueError(f"crushing_law: model must be one of {sorted(LAWS)} (got {self.model!r})")
-        for f in fields(self):
-            if f.name == "model":
-                continue
-            value = getattr(self, f.name)
-            if not (isinstance(value, (int, float, np.number)) and np.isfinite(value) and value > 0):
-                raise ValueError(f"crushing_law: {f.name} must be finite and positive (got {value!r})")
-        if self.impact_speed_exponent > 5:
-            raise ValueError(f"crushing_law: impact_speed_exponent b_v = {self.impact_speed_exponent} is implausible")
-        if self.protection_ratio < 1:
-            raise ValueError(f"crushing_law: protection_ratio r_c must be at least 1 (got {self.protection_ratio}); "
-                             "below 1 a cell of the point's own Sauter size would be protected")
-
-    @property
-    def shape(self) -> LawShape:
-        return LAWS[self.model]
-
-    @classmethod
-    def from_dict(cls, values: dict) -> "CrushingParameters":
-        """Validated: unknown keys, and a law constant given to a law that has no use for it."""
-        known = {f.name for f in fields(cls)}
-        unknown = set(values) - known
-        if unknown:
-            raise ValueError(f"crushing_law: unknown keys {sorted(unknown)}; known: {sorted(known)}")
-        model = values.get("model", DEFAULT_MODEL)
-        if model in LAWS:
-            foreign = (set(values) & _LAW_CONSTANTS) - set(LAWS[model].constants)
-            if foreign:
-                raise ValueError(f"crushing_law: {sorted(foreign)} not used by model {model!r} "
-                                 f"(its own constants: {list(LAWS[model].constants) or 'none'})")
-        return cls(**values)
+# after LAWS and DEFAULT_MODEL, which the parameters read
+from hetmill.model.mechanisms.crushing.parameters import CrushingParameters  # noqa: E402
 
 
 class KineticCrushing:

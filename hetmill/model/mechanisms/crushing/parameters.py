@@ -1,0 +1,60 @@
+"""The crushing law's parameters: Table 3 of the paper (SI) and each law's own constants
+(docs/crushing.md). Every field is a config key of the same name under `crushing_law:`;
+its unit, range and doc are its field metadata (hetmill.common.parameters)."""
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+from hetmill.common.parameters import check_fields, param
+from hetmill.model.mechanisms.crushing import DEFAULT_MODEL, LAWS, LawShape, _LAW_CONSTANTS
+
+_POSITIVE = "(0, inf)"
+
+
+@dataclass(frozen=True)
+class CrushingParameters:
+    """Table 3 of the paper (SI) and each law's own constants. Every value is a
+    config key of the same name under `crushing_law:`."""
+
+    model: str = param(DEFAULT_MODEL, choices=tuple(LAWS), doc="named crushing law (docs/crushing.md)")
+    rho_m: float = param(2500.0, range=_POSITIVE, unit="kg/m3", doc="rock density; default the kinematics' value")
+    free_path_ratio: float = param(0.05, range=_POSITIVE, doc="n: mean free path / grain size")
+    fragment_shape: float = param(4.0, range=_POSITIVE, doc="k of the fragment-size Weibull")
+    fragment_scale: float = param(1.0, range=_POSITIVE, doc="lambda of the fragment-size Weibull")
+    strength_reference: float = param(50.0e3, range=_POSITIVE, unit="Pa",
+                                      doc="sigma^m, strength scale at the reference size")
+    reference_size: float = param(0.010, range=_POSITIVE, unit="m", doc="s^m, the reference size of the strength")
+    strength_modulus: float = param(2.0, range=_POSITIVE, doc="w_s, Weibull modulus of the strength")
+    velocity_modulus: float = param(6.0, range=_POSITIVE, doc="w_v, Weibull modulus of the impact speed factor xi")
+    impact_speed_coefficient: float = param(1.5, range=_POSITIVE, unit="m/s", doc="a_v")
+    # above 5 the impact speed a_v v'^b_v is implausible
+    impact_speed_exponent: float = param(0.4, range="(0, 5]", doc="b_v")
+    min_breakable_size: float = param(0.001, range=_POSITIVE, unit="m", doc="s_min: smaller cells no longer break")
+    damage_exponent: float = param(5.0, range=_POSITIVE,
+                                   doc="damage law: Tavares-King damage accumulation coefficient gamma")
+    # below 1 a cell of the point's own Sauter size would be protected
+    protection_ratio: float = param(2.0, range="[1, inf)",
+                                    doc="coordination, annealed: r_c; a cell larger than r_c x its point's "
+                                        "Sauter mean takes no load")
+
+    def __post_init__(self):
+        check_fields(self, "crushing_law")
+
+    @property
+    def shape(self) -> LawShape:
+        return LAWS[self.model]
+
+    @classmethod
+    def from_dict(cls, values: dict) -> "CrushingParameters":
+        """Validated: unknown keys, and a law constant given to a law that has no use for it."""
+        known = {f.name for f in fields(cls)}
+        unknown = set(values) - known
+        if unknown:
+            raise ValueError(f"crushing_law: unknown keys {sorted(unknown)}; known: {sorted(known)}")
+        model = values.get("model", DEFAULT_MODEL)
+        if model in LAWS:
+            foreign = (set(values) & _LAW_CONSTANTS) - set(LAWS[model].constants)
+            if foreign:
+                raise ValueError(f"crushing_law: {sorted(foreign)} not used by model {model!r} "
+                                 f"(its own constants: {list(LAWS[model].constants) or 'none'})")
+        return cls(**values)
