@@ -29,7 +29,7 @@ def test_parameters_reject_bad_values():
         CrushingParameters.from_dict({"model": "tavares"})
     with pytest.raises(ValueError, match=r"\['protection_ratio'\] not used by model 'quenched'"):
         CrushingParameters.from_dict({"model": "quenched", "protection_ratio": 2.0})
-    with pytest.raises(ValueError, match="protection_ratio r_c must be at least 1"):
+    with pytest.raises(ValueError, match=r"protection_ratio must lie in \[1, inf\) \(got 0.5\)"):
         CrushingParameters.from_dict({"model": "coordination", "protection_ratio": 0.5})
     with pytest.raises(ValueError, match="damage_exponent"):
         CrushingParameters.from_dict({"model": "damage", "damage_exponent": -1.0})

@@ -2,7 +2,9 @@
 agree: every key of a section is a field of its dataclass and back; the types match;
 every bound the schema puts on a number is the bound the dataclass enforces (the
 value at the bound and one just past it are tried on both); the defaults of
-config/config.yaml, the shipped defaults file, are the dataclasses' defaults."""
+config/config.yaml, the shipped defaults file, are the dataclasses' defaults. The mill
+sections are generated from the MillConfig and CrushingParameters field metadata
+(hetmill.model.schema): the committed schema must be what the metadata gives."""
 from __future__ import annotations
 
 import dataclasses
@@ -18,7 +20,9 @@ from hetmill.kinematics.drum import DrumParameters
 from hetmill.scenes.lab_drum.run import LabDrumConfig
 from hetmill.model.mechanisms.crushing import CrushingParameters
 from hetmill.scenes.lab_drum.params import SHARED_KEYS, WORKFLOW_KEYS
+from hetmill.common.parameters import param
 from hetmill.model.config import MillConfig
+from hetmill.model.schema import SCHEMA_PATH, generated_block, mill_solver_keys, with_generated_block
 
 REPO = Path(__file__).resolve().parents[1]
 SCHEMA = yaml.safe_load((REPO / "workflow" / "schemas" / "config.schema.yaml").read_text())
@@ -201,3 +205,24 @@ def test_the_bound_check_sees_a_disagreement():
     """A schema minimum of 0 on a field the dataclass requires positive is reported."""
     assert schema_accepts({"type": "number", "minimum": 0}, 0)
     assert not accepts(MillConfig, {}, "mixing_l", 0.0)
+
+
+def test_the_committed_schema_is_the_generated_one():
+    text = SCHEMA_PATH.read_text()
+    assert with_generated_block(text, generated_block()) == text, \
+        f"{SCHEMA_PATH} is stale: run python -m hetmill.model.schema --write"
+
+
+def test_a_key_added_to_the_metadata_is_in_the_schema_and_checked():
+    """A new field declared with param() appears in the generated schema, typed, bounded and
+    described, and the dataclass enforces the same range."""
+    extended = dataclasses.make_dataclass(
+        "ExtendedMillConfig", [("liner_wear_mm", "float", param(3.0, unit="mm", range="[0, 100]", doc="liner wear"))],
+        bases=(MillConfig,), frozen=True)
+    prop = {"type": "number", "minimum": 0, "maximum": 100, "description": "liner wear [mm]"}
+    assert mill_solver_keys(extended)["properties"]["liner_wear_mm"] == prop
+    assert "      liner_wear_mm: {type: number, minimum: 0, maximum: 100, description: 'liner wear [mm]'}\n" \
+        in generated_block(extended)
+    assert "liner_wear_mm" not in generated_block()
+    with pytest.raises(ValueError, match=r"mill: liner_wear_mm must lie in \[0, 100\] \(got 101.0\)"):
+        extended(liner_wear_mm=101.0)

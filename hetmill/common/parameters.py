@@ -106,7 +106,7 @@ def schema_property(f: dataclasses.Field) -> dict:
         kind = _TYPES[base][1]
         prop = {"type": [kind, "null"] if optional else kind, **bounds}
     unit = meta.get("unit")
-    prop["description"] = f"{meta['doc']} ({unit})" if unit else meta["doc"]
+    prop["description"] = f"{meta['doc']} [{unit}]" if unit else meta["doc"]
     return prop
 
 
