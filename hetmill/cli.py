@@ -21,10 +21,11 @@ def _validate(args) -> int:
     elif args.mechanism is None:
         raise ValueError("give the mechanism (segregation or mixing) or --params")
     else:
-        config = ValidationConfig(mechanism=args.mechanism, lattice=args.lattice, scheme=args.scheme, M=args.M,
-                                  seed=args.seed, grad_pk=args.grad_pk, c0=args.c0, D=args.D,
-                                  cells_per_side=args.cells_per_side, permute_partners=args.permute_partners,
-                                  p_max=args.p_max, lloyd_iterations=args.lloyd_iterations)
+        options = dict(mechanism=args.mechanism, lattice=args.lattice, scheme=args.scheme, M=args.M, seed=args.seed,
+                       grad_pk=args.grad_pk, c0=args.c0, D=args.D, cells_per_side=args.cells_per_side,
+                       permute_partners=args.permute_partners, p_max=args.p_max, lloyd_iterations=args.lloyd_iterations)
+        # an option not given is the dataclass's default (defined there only)
+        config = ValidationConfig(**{k: v for k, v in options.items() if v is not None})
     result = run_validation(config, progress=not args.quiet)
     write_outputs(config, result, args.out)
     print(f"dt_s={result.dt_s:.4g} steps={result.n_steps} max_substeps={result.max_substeps} "
@@ -215,9 +216,11 @@ def _calibrate(args) -> int:
     if "target" not in settings or "bracket" not in settings:
         raise ValueError(f"lab_scenes.{args.scene}.calibration needs a target and a bracket (or --target, --bracket)")
     kin = KinematicsResult.load(args.kinematics)
-    report = calibrate(kin, base, float(settings["target"]), tuple(float(b) for b in settings["bracket"]),
-                       float(settings.get("fraction", 0.9)), float(settings.get("rel_tol", 0.05)),
-                       int(settings.get("max_evaluations", 12)), progress=not args.quiet)
+    # a setting not given is calibrate()'s default (defined there only)
+    given = {key: kind(settings[key]) for key, kind in (("fraction", float), ("rel_tol", float), ("max_evaluations", int))
+             if key in settings}
+    report = calibrate(kin, base, float(settings["target"]), tuple(float(b) for b in settings["bracket"]), **given,
+                       progress=not args.quiet)
     report["kinematics"] = str(args.kinematics)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -257,20 +260,20 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("mechanism", nargs="?", choices=["segregation", "mixing"])
     v.add_argument("--params", help="params.json of the case's folder, written by its Snakemake rule "
                                     "(instead of the options below)")
-    v.add_argument("--lattice", choices=["structured", "unstructured"], default="structured")
-    v.add_argument("--scheme", choices=["paper", "pair"], default="pair")
-    v.add_argument("--M", type=int, default=100, help="heterarchical cells per point")
-    v.add_argument("--seed", type=int, default=1)
-    v.add_argument("--grad-pk", type=float, default=1.0, help="kinetic-pressure gradient, N/m³ (+z)")
-    v.add_argument("--c0", type=float, default=1.0, help="segregation rate parameter c_o, 1/s")
-    v.add_argument("--D", type=float, default=0.01, help="diffusivity, m²/s")
-    v.add_argument("--cells-per-side", type=int, default=100,
+    v.add_argument("--lattice", choices=["structured", "unstructured"])
+    v.add_argument("--scheme", choices=["paper", "pair"])
+    v.add_argument("--M", type=int, help="heterarchical cells per point")
+    v.add_argument("--seed", type=int)
+    v.add_argument("--grad-pk", type=float, help="kinetic-pressure gradient, N/m³ (+z)")
+    v.add_argument("--c0", type=float, help="segregation rate parameter c_o, 1/s")
+    v.add_argument("--D", type=float, help="diffusivity, m²/s")
+    v.add_argument("--cells-per-side", type=int,
                    help="structured: cells per side; unstructured: sqrt of the number of points")
     v.add_argument("--permute-partners", action="store_true",
                    help="pair scheme: pair cells across an edge by a random permutation, not the same z")
-    v.add_argument("--p-max", type=float, default=0.25,
+    v.add_argument("--p-max", type=float,
                    help="largest swap probability per step: sets Δt (smaller is more accurate and slower)")
-    v.add_argument("--lloyd-iterations", type=int, default=50,
+    v.add_argument("--lloyd-iterations", type=int,
                    help="unstructured: Lloyd relaxations of the random points (0: raw random Voronoi cells)")
     v.add_argument("--out", required=True, help="output folder")
     v.add_argument("--quiet", action="store_true", help="no progress line")

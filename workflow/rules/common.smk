@@ -113,6 +113,11 @@ def _key_named(message, keys):
     return None
 
 
+# run -> (its resolved keys, its MillConfig): each run is built once, while the config is
+# checked (_check_scenes) or, for an ensemble's member runs, when the mill rules first ask
+MILL_RUN_CONFIGS = {}
+
+
 def _check_scenes(values):
     """What the schema cannot say: each mill's DEM parameters (speed below critical, slab
     longer than the largest rock, ...) and each run resolved into a MillConfig (output
@@ -136,12 +141,14 @@ def _check_scenes(values):
                                f"no mill {spec.get('source')!r} under mills: (have {sorted(values.get('mills') or {})})")
         resolved, _ = resolve_run(values, run)
         try:
-            MillConfig.from_dict(resolved)
+            built = MillConfig.from_dict(resolved)
         except (TypeError, ValueError) as error:
             key = _key_named(str(error), resolved)
             in_run = key in spec if key else False
             path = ("runs", run, key) if in_run else (("mill_solver", key) if key else ("runs", run))
             raise config_error(path, f"(run {run}) {error}") from None
+        if "seeds" not in spec:  # an ensemble's name is no run: its members are
+            MILL_RUN_CONFIGS[run] = (resolved, built)
 
 
 def validate_config():

@@ -38,17 +38,24 @@ def mill_output(name):
                   subcategory="{run}-{mhash}", labels={"run": "{run}", "file": name})
 
 
+def _mill_run(run):
+    """(resolved keys, MillConfig) of a run, built once (common.smk's MILL_RUN_CONFIGS)."""
+    if run not in MILL_RUN_CONFIGS:
+        values, _ = resolve_run({**config, "runs": MILL_RUNS}, run)
+        try:
+            MILL_RUN_CONFIGS[run] = (values, MillConfig.from_dict(values))
+        except (TypeError, ValueError) as error:
+            raise ValueError(f"config runs.{run}: {error}") from None
+    return MILL_RUN_CONFIGS[run]
+
+
 def mill_run_config(run):
-    values, _ = resolve_run({**config, "runs": MILL_RUNS}, run)
-    try:
-        MillConfig.from_dict(values)
-    except (TypeError, ValueError) as error:
-        raise ValueError(f"config runs.{run}: {error}") from None
-    return values
+    """The run's keys as resolved (what its folder hash is made of): not to be changed."""
+    return _mill_run(run)[0]
 
 
 def mill_runs_of(operation):
-    return [run for run in MILL_RUNS if mill_run_config(run).get("operation", "batch") == operation]
+    return [run for run in MILL_RUNS if _mill_run(run)[1].operation == operation]
 
 
 def mill_source(run):
@@ -113,4 +120,4 @@ for _run in MILL_RUNS:
 
 def mill_run_M(run):
     """Cells per point of a run (its thread count follows it)."""
-    return int(mill_run_config(run).get("M", MillConfig.M))
+    return _mill_run(run)[1].M
