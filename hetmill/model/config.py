@@ -79,7 +79,8 @@ class MillConfig:
         self._check_rules()
 
     def _check_rules(self):
-        """The rules across fields, which no field's own range can say."""
+        """The rules across fields, which no field's own range can say (a config file adds
+        _check_outputs_within_run)."""
         op = (self.throughput_t_per_h, self.speed_rpm, self.charge_mass_t)
         if any(v is not None for v in op) and not all(v is not None for v in op):
             raise ValueError("mill: the operating point needs throughput_t_per_h, speed_rpm and charge_mass_t, "
