@@ -108,7 +108,7 @@ class MillSolver:
         c = self.config
         n_carried = self.tracer_row + (1 if colours is None else 2) + (self.operation is not None)
         if sizes is None:
-            state = MillState.feed(self.kin.streamline_start, c.M, (c.feed_size_min_mm * 1e-3, c.feed_size_max_mm * 1e-3),
+            state = MillState.feed(self.kin.streamline_start, c.M, (c.feed_size_min_m, c.feed_size_max_m),
                                    n_carried, c.seed)
         else:
             state = MillState.from_sizes(self.kin.streamline_start, sizes, n_carried)

@@ -18,10 +18,9 @@ from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
-if TYPE_CHECKING:  # annotations only: the config and the state import the mechanisms' parameters
+if TYPE_CHECKING:  # annotations only (the run's config, a MillConfig, holds the mechanisms' parameters: not imported)
     from hetmill.common.graph import CellGraph
     from hetmill.kinematics.pipeline import KinematicsResult
-    from hetmill.model.config import MillConfig
     from hetmill.model.history import MillHistory
     from hetmill.model.state import MillState
 
@@ -35,12 +34,12 @@ class Mechanism:
     rows: slice = slice(0, 0)  # where they sit in the state's carried array (set by the solver)
 
     @classmethod
-    def point_fields(cls, config: MillConfig) -> tuple[str, ...]:
+    def point_fields(cls, config) -> tuple[str, ...]:
         """The kinematics' point fields this mechanism reads under `config` (none when off)."""
         return ()
 
     @classmethod
-    def build(cls, config: MillConfig, kin: KinematicsResult, graph: CellGraph) -> Mechanism | None:
+    def build(cls, config, kin: KinematicsResult, graph: CellGraph) -> Mechanism | None:
         """This mechanism for one run, or None when the config switches it off."""
         raise NotImplementedError
 

@@ -23,104 +23,14 @@ of the time loop (hetmill.model.mechanisms.base): it owns the law's carried rows
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
-
 import numpy as np
 
 from hetmill.model.mechanisms.base import Mechanism
+from hetmill.model.mechanisms.crushing.laws import DEFAULT_MODEL, LAWS, LawShape, register_law
+from hetmill.model.mechanisms.crushing.parameters import CrushingParameters
 from hetmill.model.mechanisms.crushing.kernel import (DAMAGE, IMPACT_FACTOR, STRENGTH, crush_step,
                                                       draw_properties, law_constants)
 from hetmill.model.rng import STREAM_CRUSH, STREAM_INIT, step_key
-
-
-@dataclass(frozen=True)
-class LawShape:
-    """The switches of the shared kernel that make one named law."""
-
-    quenched_xi: bool     # ξ carried (drawn with the cell) or drawn at every impact
-    point_cushion: bool   # χ from the point's Sauter mean (else from z ± 1)
-    constants: tuple      # the law's own constants (names of CrushingParameters fields)
-
-    @property
-    def damage(self) -> bool:
-        return "damage_exponent" in self.constants
-
-    @property
-    def n_properties(self) -> int:
-        return 3 if self.damage else 1 + int(self.quenched_xi)
-
-
-LAWS: dict[str, LawShape] = {}
-
-
-def register_law(name: str, shape: LawShape) -> None:
-    """Make `crushing_law: {model: name}` run the kernel with `shape`'s switches."""
-    if name in LAWS:
-        raise ValueError(f"crushing law {name!r} is registered already")
-    LAWS[name] = shape
-
-
-register_law("quenched", LawShape(quenched_xi=True, point_cushion=False, constants=()))
-register_law("damage", LawShape(quenched_xi=True, point_cushion=False, constants=("damage_exponent",)))
-register_law("coordination", LawShape(quenched_xi=True, point_cushion=True, constants=("protection_ratio",)))
-register_law("annealed", LawShape(quenched_xi=False, point_cushion=True, constants=("protection_ratio",)))
-DEFAULT_MODEL = "coordination"
-
-
-@dataclass(frozen=True)
-class CrushingParameters:
-    """Table 3 of the paper (SI) and each law's own constants. Every value is a
-    config key of the same name under `crushing_law:`."""
-
-    model: str = DEFAULT_MODEL
-    rho_m: float = 2500.0               # rock density, kg/m³
-    free_path_ratio: float = 0.05       # n: mean free path / grain size
-    fragment_shape: float = 4.0         # k of the fragment-size Weibull
-    fragment_scale: float = 1.0         # λ of the fragment-size Weibull
-    strength_reference: float = 50.0e3  # σ^m at s^m, Pa
-    reference_size: float = 0.010       # s^m, m
-    strength_modulus: float = 2.0       # w_s
-    velocity_modulus: float = 6.0       # w_v
-    impact_speed_coefficient: float = 1.5   # a_v, m/s
-    impact_speed_exponent: float = 0.4      # b_v
-    min_breakable_size: float = 0.001   # s_min, m
-    damage_exponent: float = 5.0        # damage: Tavares–King γ (D_n ∝ e^(2γ/5))
-    protection_ratio: float = 2.0       # coordination, annealed: r_c, χ = 0 for s > r_c × Sauter mean
-
-    def __post_init__(self):
-        if self.model not in LAWS:
-            raise ValueError(f"crushing_law: model must be one of {sorted(LAWS)} (got {self.model!r})")
-        for f in fields(self):
-            if f.name == "model":
-                continue
-            value = getattr(self, f.name)
-            if not (isinstance(value, (int, float, np.number)) and np.isfinite(value) and value > 0):
-                raise ValueError(f"crushing_law: {f.name} must be finite and positive (got {value!r})")
-        if self.impact_speed_exponent > 5:
-            raise ValueError(f"crushing_law: impact_speed_exponent b_v = {self.impact_speed_exponent} is implausible")
-        if self.protection_ratio < 1:
-            raise ValueError(f"crushing_law: protection_ratio r_c must be at least 1 (got {self.protection_ratio}); "
-                             "below 1 a cell of the point's own Sauter size would be protected")
-
-    @property
-    def shape(self) -> LawShape:
-        return LAWS[self.model]
-
-    @classmethod
-    def from_dict(cls, values: dict) -> "CrushingParameters":
-        """Validated: unknown keys, and a law constant given to a law that has no use for it."""
-        known = {f.name for f in fields(cls)}
-        unknown = set(values) - known
-        if unknown:
-            raise ValueError(f"crushing_law: unknown keys {sorted(unknown)}; known: {sorted(known)}")
-        model = values.get("model", DEFAULT_MODEL)
-        if model in LAWS:
-            law_constants = {name for shape in LAWS.values() for name in shape.constants}  # the rest are Table 3's
-            foreign = (set(values) & law_constants) - set(LAWS[model].constants)
-            if foreign:
-                raise ValueError(f"crushing_law: {sorted(foreign)} not used by model {model!r} "
-                                 f"(its own constants: {list(LAWS[model].constants) or 'none'})")
-        return cls(**values)
 
 
 class KineticCrushing(Mechanism):
@@ -152,7 +62,7 @@ class KineticCrushing(Mechanism):
     def build(cls, config, kin, graph) -> "KineticCrushing | None":
         if not config.crushing:
             return None
-        return cls(CrushingParameters.from_dict({"rho_m": kin.rho_m, **config.crushing_law}), config.seed,
+        return cls(config.crushing_parameters_for(kin.rho_m), config.seed,
                    kin.point_fields["fluctuating_velocity"], kin.dt)
 
     def advance(self, state, history) -> None:
@@ -191,5 +101,5 @@ def make_law(values: dict, seed: int) -> KineticCrushing:
     return KineticCrushing(CrushingParameters.from_dict(values), seed)
 
 
-__all__ = ["CrushingParameters", "KineticCrushing", "LAWS", "DEFAULT_MODEL", "STRENGTH", "IMPACT_FACTOR", "DAMAGE",
+__all__ = ["CrushingParameters", "KineticCrushing", "LAWS", "LawShape", "DEFAULT_MODEL", "STRENGTH", "IMPACT_FACTOR", "DAMAGE",
            "make_law", "register_law"]

@@ -35,7 +35,7 @@ class SwapTransport(Mechanism):
         f = kin.point_fields
         options = {"exact_substeps": config.exact_substeps} if config.scheme == "pair" else {}
         scheme = make_scheme(config.scheme, graph, config.seed, config.M,
-                             (SMALLEST_BINNED_SIZE, config.feed_size_max_mm * 1e-3), p_max=config.p_max, **options)
+                             (SMALLEST_BINNED_SIZE, config.feed_size_max_m), p_max=config.p_max, **options)
         grad_pk = np.column_stack([f["grad_pk_x"], f["grad_pk_y"]]) if config.segregation else None
         diffusivity = (Diffusivity.from_fields(f["shear_rate"], f["pressure"], kin.rho_m, config.mixing_l)
                        if config.mixing else None)
