@@ -12,17 +12,14 @@ import tempfile
 import time
 from pathlib import Path
 
-import matplotlib
+from hetmill.common.plotting import plt
+import numba
+import numpy as np
+import pandas as pd
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numba  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-
-from coarse_grain import CoarseGrainParams, MillSlab, coarse_grain  # noqa: E402
-from hetmill.common.dump import Frame, iter_frames, write_dump  # noqa: E402
-from hetmill.common.dump import STRESS_COLUMNS  # noqa: E402
+from coarse_grain import CoarseGrainParams, MillSlab, coarse_grain
+from hetmill.common.dump import Frame, iter_frames, write_dump
+from hetmill.common.dump import STRESS_COLUMNS
 
 HERE = Path(__file__).parent
 RADIUS = 3.0  # m, AG mill

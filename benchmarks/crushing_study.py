@@ -240,10 +240,7 @@ def markdown(summary) -> str:
 
 
 def plot(table, path):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from hetmill.common.plotting import plt
     import pandas as pd
 
     frame = pd.read_csv(table)

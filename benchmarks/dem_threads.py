@@ -13,16 +13,14 @@ import sys
 import tempfile
 from pathlib import Path
 
-import matplotlib
+from hetmill.common.plotting import plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from liggghts_inputs.__main__ import mill_from_config
+from liggghts_inputs.prepare import prepare_run_folder
+from liggghts_inputs.runner import run_liggghts
 
 HERE = Path(__file__).resolve().parent
-from liggghts_inputs.__main__ import mill_from_config  # noqa: E402
-from liggghts_inputs.prepare import prepare_run_folder  # noqa: E402
-from liggghts_inputs.runner import run_liggghts  # noqa: E402
 
 
 def main(repeats: int = 3):

@@ -19,19 +19,16 @@ from __future__ import annotations
 import argparse
 import time
 
-import matplotlib
+from hetmill.common.plotting import plt
+import numba
+import numpy as np
+import pandas as pd
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numba  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-
-from benchmarks.common import HERE, ag_file, load_average  # noqa: E402
-from hetmill.kinematics import KinematicsResult  # noqa: E402
-from hetmill.model.mechanisms.swaps import SwapInputs  # noqa: E402
-from hetmill.model.config import MillConfig  # noqa: E402
-from hetmill.model.solver import MillSolver, run_mill  # noqa: E402
+from benchmarks.common import HERE, ag_file, load_average
+from hetmill.kinematics import KinematicsResult
+from hetmill.model.mechanisms.swaps import SwapInputs
+from hetmill.model.config import MillConfig
+from hetmill.model.solver import MillSolver, run_mill
 
 M = 100
 

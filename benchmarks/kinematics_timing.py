@@ -10,15 +10,12 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-import matplotlib
+from hetmill.common.plotting import plt
+import numpy as np
+import pandas as pd
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-
-from hetmill.kinematics.drum import DrumParameters, rolling_drum_fields  # noqa: E402
-from hetmill.kinematics.pipeline import run_kinematics  # noqa: E402
+from hetmill.kinematics.drum import DrumParameters, rolling_drum_fields
+from hetmill.kinematics.pipeline import run_kinematics
 
 HERE = Path(__file__).parent
 DRUM = DrumParameters(diameter=0.138, speed_rpm=4.5, fill_fraction=0.5, repose_angle_deg=20.6,

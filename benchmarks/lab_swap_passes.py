@@ -14,14 +14,11 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-import matplotlib
+from hetmill.common.plotting import plt
+import pandas as pd
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import pandas as pd  # noqa: E402
-
-from hetmill.kinematics.pipeline import KinematicsResult  # noqa: E402
-from hetmill.scenes.lab_drum.run import LabDrumConfig, revolutions_to_fraction, run_lab_drum  # noqa: E402
+from hetmill.kinematics.pipeline import KinematicsResult
+from hetmill.scenes.lab_drum.run import LabDrumConfig, revolutions_to_fraction, run_lab_drum
 
 HERE = Path(__file__).parent
 MIXING_PASSES = (1, 4, 16, 64, 128)

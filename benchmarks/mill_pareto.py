@@ -21,21 +21,18 @@ from __future__ import annotations
 import argparse
 import json
 
-import matplotlib
+from hetmill.common.plotting import plt
+import numba
+import numpy as np
+import pandas as pd
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numba  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-
-from benchmarks.common import HERE, ag_file, cpu_and_wall, load_average  # noqa: E402
-from hetmill.common.fields import load_fields  # noqa: E402
-from hetmill.kinematics import KinematicsResult, run_kinematics  # noqa: E402
-from hetmill.scenes.mill.output import SIZE_GRID_M  # noqa: E402
-from hetmill.model.screening import cdf, d50  # noqa: E402
-from hetmill.model.config import MillConfig  # noqa: E402
-from hetmill.model.solver import run_mill  # noqa: E402
+from benchmarks.common import HERE, ag_file, cpu_and_wall, load_average
+from hetmill.common.fields import load_fields
+from hetmill.kinematics import KinematicsResult, run_kinematics
+from hetmill.scenes.mill.output import SIZE_GRID_M
+from hetmill.model.screening import cdf, d50
+from hetmill.model.config import MillConfig
+from hetmill.model.solver import run_mill
 
 TABLE = HERE / "mill_pareto.csv"
 SERIES = {  # name: (values, reference, (M, n_streamlines, steps_per_revolution) of a value)

@@ -12,14 +12,11 @@ Writes benchmarks/mill_scaling.csv (exponents) and benchmarks/mill_scaling.png.
 """
 from __future__ import annotations
 
-import matplotlib
+from hetmill.common.plotting import plt
+import numpy as np
+import pandas as pd
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-
-from benchmarks.common import HERE  # noqa: E402
+from benchmarks.common import HERE
 
 FITS = [  # (series, x column, per, label)
     ("M", "M", "revolution", "CPU s / rev against M"),

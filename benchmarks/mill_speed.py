@@ -32,17 +32,14 @@ import tempfile
 import time
 from pathlib import Path
 
-import matplotlib
+from hetmill.common.plotting import plt
+import numpy as np
+import pandas as pd
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
+import inspect
 
-import inspect  # noqa: E402
-
-from benchmarks.common import HERE, KINEMATICS_HELP, REPO, ag_kinematics, load_average, load_kinematics  # noqa: E402
-from benchmarks.mill_identity import export_tree  # noqa: E402
+from benchmarks.common import HERE, KINEMATICS_HELP, REPO, ag_kinematics, load_average, load_kinematics
+from benchmarks.mill_identity import export_tree
 
 TARGET_WALL_S = {100: 10.0, 1000: 90.0}
 N_POINTS_LINE = re.compile(r"steps=(\d+) wall_s=([0-9.]+)")

@@ -15,20 +15,18 @@ import json
 import time
 from pathlib import Path
 
-import matplotlib
+from hetmill.common.plotting import plt
+import numpy as np
+import pandas as pd
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
+from hetmill.common.fields import load_fields
+from hetmill.kinematics import KinematicsResult, run_kinematics
+from hetmill.scenes.mill.output import SIZE_GRID_M, summary
+from hetmill.model.screening import cdf
+from hetmill.model.config import MillConfig
+from hetmill.model.solver import run_mill
 
 HERE = Path(__file__).resolve().parent
-from hetmill.common.fields import load_fields  # noqa: E402
-from hetmill.kinematics import KinematicsResult, run_kinematics  # noqa: E402
-from hetmill.scenes.mill.output import SIZE_GRID_M, summary  # noqa: E402
-from hetmill.model.screening import cdf  # noqa: E402
-from hetmill.model.config import MillConfig  # noqa: E402
-from hetmill.model.solver import run_mill  # noqa: E402
 
 TABLE = HERE / "mill_study.csv"
 MECHANISMS = {"crush": (True, False, False), "crush+mix": (True, False, True),

@@ -15,18 +15,16 @@ import sys
 import time
 from pathlib import Path
 
-import matplotlib
+from hetmill.common.plotting import plt
+import numba
+import numpy as np
+import pandas as pd
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numba  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
+from hetmill.kinematics import KinematicsResult
+from hetmill.model.config import MillConfig
+from hetmill.model.solver import run_mill
 
 HERE = Path(__file__).resolve().parent
-from hetmill.kinematics import KinematicsResult  # noqa: E402
-from hetmill.model.config import MillConfig  # noqa: E402
-from hetmill.model.solver import run_mill  # noqa: E402
 
 # M = 1000 over 13 revolutions is the "M" row of benchmarks/mill_study.py (one run each).
 CASES = [("exact", 100, 13.0), ("bounded", 100, 0.25)]

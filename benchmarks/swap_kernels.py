@@ -27,9 +27,10 @@ import numba
 import numpy as np
 import pandas as pd
 
+from hetmill.model.mechanisms.swaps import make_scheme
+from hetmill.scenes.validation.run import ValidationConfig, build_lattice, initial_sizes, swap_inputs
+
 HERE = Path(__file__).resolve().parent
-from hetmill.model.mechanisms.swaps import make_scheme  # noqa: E402
-from hetmill.scenes.validation.run import ValidationConfig, build_lattice, initial_sizes, swap_inputs  # noqa: E402
 
 STEPS = 40
 
@@ -116,10 +117,7 @@ def before_after(revision: str, repeats: int = 3):
 
 
 def pareto(table_csv: str):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from hetmill.common.plotting import plt
 
     table = pd.read_csv(table_csv)
     table.to_csv(HERE / "validation_errors.csv", index=False, float_format="%.5g")

@@ -11,14 +11,11 @@ from __future__ import annotations
 
 import argparse
 
-import matplotlib
+from hetmill.common.plotting import plt
+import pandas as pd
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import pandas as pd  # noqa: E402
-
-from benchmarks.common import HERE, cpu_and_wall, load_average  # noqa: E402
-from hetmill.scenes.validation.run import ValidationConfig, run_validation  # noqa: E402
+from benchmarks.common import HERE, cpu_and_wall, load_average
+from hetmill.scenes.validation.run import ValidationConfig, run_validation
 
 P_MAX = {"pair": (0.5, 0.25, 0.1, 0.05), "paper": (0.5, 0.25, 0.1)}
 

@@ -17,9 +17,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from hetmill.scenes.validation.lattices import structured_lattice, voronoi_lattice
+from hetmill.scenes.validation.run import HeightProfile, ValidationConfig, exact_fraction
+
 HERE = Path(__file__).resolve().parent
-from hetmill.scenes.validation.lattices import structured_lattice, voronoi_lattice  # noqa: E402
-from hetmill.scenes.validation.run import HeightProfile, ValidationConfig, exact_fraction  # noqa: E402
 
 DT = 0.02  # s; the stochastic runs take 0.75-0.9 s steps
 

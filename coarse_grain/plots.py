@@ -5,11 +5,10 @@ from pathlib import Path
 
 import matplotlib
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from hetmill.common.plotting import plt
+import numpy as np
 
-from hetmill.common.fields import Fields  # noqa: E402
+from hetmill.common.fields import Fields
 
 ARROWS_ACROSS = 20  # quiver arrows across the mill diameter
 

@@ -5,19 +5,16 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import matplotlib
+from hetmill.common.plotting import plt
+import numpy as np
+from matplotlib.collections import PatchCollection
+from matplotlib.patches import Circle, Polygon
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.collections import PatchCollection  # noqa: E402
-from matplotlib.patches import Circle, Polygon  # noqa: E402
+from hetmill.common.dump import iter_frames
 
-from hetmill.common.dump import iter_frames  # noqa: E402
-
-from .geometry import shell_polygon  # noqa: E402
-from .parameters import MillParameters  # noqa: E402
-from .runner import parse_log, read_summary  # noqa: E402
+from .geometry import shell_polygon
+from .parameters import MillParameters
+from .runner import parse_log, read_summary
 
 
 def load_run_parameters(folder: str | Path) -> MillParameters:

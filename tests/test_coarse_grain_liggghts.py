@@ -1,8 +1,7 @@
 """Coarse-graining of a real LIGGGHTS run: the small test mill of config/config.yaml.
 
 Runs the DEM stage (liggghts_inputs, ~10 s serial) and the coarse-graining CLI
-function on its dump. Until the DEM stage (branch `dem`) is merged this module
-is skipped by the importorskip below.
+function on its dump.
 """
 from __future__ import annotations
 
@@ -17,9 +16,7 @@ from hetmill.common.dump import iter_frames
 from hetmill.common.fields import load_fields
 from coarse_grain.cli import read_summary, run, sampling_timesteps
 from coarse_grain.fields import REQUIRED_COLUMNS, MillSlab
-
-liggghts_inputs = pytest.importorskip("liggghts_inputs.runner", reason="needs the DEM stage (branch dem)")
-from liggghts_inputs import MillParameters, prepare_run_folder, run_liggghts  # noqa: E402
+from liggghts_inputs import MillParameters, prepare_run_folder, run_liggghts
 
 pytestmark = pytest.mark.liggghts
 REPO = Path(__file__).resolve().parents[1]

@@ -8,18 +8,15 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import matplotlib
+from hetmill.common.plotting import plt
+import numpy as np
+import vtk
+from matplotlib.collections import PolyCollection
+from vtk.util.numpy_support import numpy_to_vtk, numpy_to_vtkIdTypeArray
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import vtk  # noqa: E402
-from matplotlib.collections import PolyCollection  # noqa: E402
-from vtk.util.numpy_support import numpy_to_vtk, numpy_to_vtkIdTypeArray  # noqa: E402
+from hetmill.common.fields import Fields
 
-from hetmill.common.fields import Fields  # noqa: E402
-
-from .pipeline import KinematicsResult  # noqa: E402
+from .pipeline import KinematicsResult
 
 
 def _polydata(xy: np.ndarray, start: np.ndarray, kind: str, closed: bool) -> vtk.vtkPolyData:

@@ -2,12 +2,9 @@
 from __future__ import annotations
 
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
+from hetmill.common.plotting import plt
+import numpy as np
+import pandas as pd
 
 
 def _profile_grid(profile_csv):

@@ -7,18 +7,15 @@ import json
 from dataclasses import asdict
 from pathlib import Path
 
-import matplotlib
+from hetmill.common.plotting import plt
+import numpy as np
+import pandas as pd
+from matplotlib.colors import LinearSegmentedColormap
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-from matplotlib.colors import LinearSegmentedColormap  # noqa: E402
-
-from hetmill.kinematics.output import _add_cell_data, _polydata, _write  # noqa: E402
-from hetmill.kinematics.pipeline import KinematicsResult  # noqa: E402
-from hetmill.scenes.lab_drum.run import LabDrumResult, _jsonable, revolutions_to_fraction  # noqa: E402
-from hetmill.scenes.mill.output import draw_cells  # noqa: E402
+from hetmill.kinematics.output import _add_cell_data, _polydata, _write
+from hetmill.kinematics.pipeline import KinematicsResult
+from hetmill.scenes.lab_drum.run import LabDrumResult, _jsonable, revolutions_to_fraction
+from hetmill.scenes.mill.output import draw_cells
 
 # Fig. 9's two colours: blue (left half / large grains) and yellow (right half / small grains)
 BLUE_YELLOW = LinearSegmentedColormap.from_list("blue_yellow", ["#1f3f9a", "#f5d300"])

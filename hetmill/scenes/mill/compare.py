@@ -6,10 +6,9 @@ from pathlib import Path
 
 import matplotlib
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
+from hetmill.common.plotting import plt
+import numpy as np
+import pandas as pd
 
 SPREAD_COLUMNS = ("p80_mm", "p50_mm", "holdup_p80_mm", "specific_energy_kwh_t", "operating_work_index_kwh_t",
                   "residence_time_mean_s")

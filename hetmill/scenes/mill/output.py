@@ -9,19 +9,16 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import matplotlib
+from hetmill.common.plotting import plt
+import numpy as np
+import pandas as pd
+from matplotlib.collections import PolyCollection
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-from matplotlib.collections import PolyCollection  # noqa: E402
-
-from hetmill.model.engineering import engineering_summary, percent_passing, rosin_rammler_passing_pct, sieve_table, sqrt2_sieves_mm  # noqa: E402
-from hetmill.kinematics.output import _add_cell_data, _polydata, _rings, _write  # noqa: E402
-from hetmill.model.mechanisms.segregation import point_size_statistics, segregation_drift  # noqa: E402
-from hetmill.model.screening import cdf, d50, pass_probability, row_medians  # noqa: E402
-from hetmill.model.solver import MillResult  # noqa: E402
+from hetmill.model.engineering import engineering_summary, percent_passing, rosin_rammler_passing_pct, sieve_table, sqrt2_sieves_mm
+from hetmill.kinematics.output import _add_cell_data, _polydata, _rings, _write
+from hetmill.model.mechanisms.segregation import point_size_statistics, segregation_drift
+from hetmill.model.screening import cdf, d50, pass_probability, row_medians
+from hetmill.model.solver import MillResult
 
 SIZE_GRID_M = np.geomspace(1e-4, 0.3, 241)
 MAX_GIF_FRAMES = 120
