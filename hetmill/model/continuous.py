@@ -46,7 +46,10 @@ import numpy as np
 from numba import njit
 
 from hetmill.model.engineering import percent_passing, sqrt2_sieves_mm
+from hetmill.model.mechanisms.swaps.common import swap_cells
 from hetmill.model.rng import STREAM_DISCHARGE, STREAM_FEED, STREAM_FEED_PLACE, mix64, step_key, uniform
+from hetmill.model.screening import cell_pass_probability
+from hetmill.model.state import feed_sizes
 
 
 @njit(inline="always", cache=True)
@@ -86,11 +89,10 @@ def _select_discharge(sizes, tracer, offsets, start, eligible_point, grate, key,
                 if s >= limit or tracer[slot, z] >= 0.0:
                     continue
                 if ports:
-                    p = pebble_fraction * (1.0 - s / pebble) ** 2
-                    if s < grate:
-                        p += (1.0 - pebble_fraction) * (1.0 - s / grate) ** 2
+                    p = (pebble_fraction * cell_pass_probability(s, pebble)
+                         + (1.0 - pebble_fraction) * cell_pass_probability(s, grate))
                 else:
-                    p = (1.0 - s / grate) ** 2
+                    p = cell_pass_probability(s, grate)
                 u = uniform(key, slot * n_cells + z)
                 value = np.log(max(u, 1e-300)) / p
                 if count < n_take:  # fill, then heapify once full
@@ -106,13 +108,6 @@ def _select_discharge(sizes, tracer, offsets, start, eligible_point, grate, key,
 
 
 @njit(cache=True)
-def _feed_sizes(out, key, log_lo, log_hi):
-    """Log-uniform feed sizes (SPEC §6), the same law as the initial charge."""
-    for i in range(out.size):
-        out[i] = np.exp(log_lo + (log_hi - log_lo) * uniform(key, i))
-
-
-@njit(cache=True)
 def _scatter(sizes, carried, slot, z, tracer_row, key):
     """Swap cell (slot[k], z[k]) with a uniformly drawn cell of the state (tracers keep their place)."""
     n_slots, n_cells = sizes.shape
@@ -121,10 +116,7 @@ def _scatter(sizes, carried, slot, z, tracer_row, key):
         i, j = target // n_cells, target % n_cells
         if carried[tracer_row, i, j] >= 0.0:
             continue
-        a, b = slot[k], z[k]
-        sizes[a, b], sizes[i, j] = sizes[i, j], sizes[a, b]
-        for r in range(carried.shape[0]):
-            carried[r, a, b], carried[r, i, j] = carried[r, i, j], carried[r, a, b]
+        swap_cells(sizes, carried, slot[k], z[k], i, j)
 
 
 def holdup_mean_age_steps(state, age_row: int, tracer_row: int) -> float:
@@ -212,7 +204,7 @@ class ContinuousOperation:
             self.product_count = end
         key = step_key(c.seed, n, STREAM_FEED)
         fresh = self._fresh[:, :found]
-        _feed_sizes(fresh[0], key, np.log(c.feed_size_min_mm * 1e-3), np.log(c.feed_size_max_mm * 1e-3))
+        feed_sizes(fresh, key, np.log(c.feed_size_min_mm * 1e-3), np.log(c.feed_size_max_mm * 1e-3))
         state.sizes[slot, z] = fresh[0]
         if self._feed_law is not None:
             properties = np.zeros((self.law.n_properties, 1, found))

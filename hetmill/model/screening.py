@@ -6,13 +6,25 @@ cell count and d50 is the (weighted) median size.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit, vectorize
+
+
+@njit(inline="always", cache=True)
+def cell_pass_probability(size, aperture):
+    """Eq. 20 as SPEC §5 corrects it, for one cell: p = ⟨1 − s/s_g⟩², zero above s_g."""
+    return max(1.0 - size / aperture, 0.0) ** 2
+
+
+@vectorize(["float64(float64, float64)"], cache=True)
+def _pass_probabilities(size, aperture):
+    return cell_pass_probability(size, aperture)
 
 
 def pass_probability(sizes, grate_size: float):
-    """Eq. 20 as SPEC §5 corrects it: p = ⟨1 − s/s_g⟩², zero above s_g."""
+    """cell_pass_probability (Eq. 20) of every size, with the aperture checked."""
     if not grate_size > 0:
         raise ValueError(f"grate size must be positive (got {grate_size})")
-    return np.maximum(1.0 - np.asarray(sizes) / grate_size, 0.0) ** 2
+    return _pass_probabilities(np.asarray(sizes, dtype=np.float64), grate_size)
 
 
 def weighted_quantile(sizes, q: float, weights=None) -> float:

@@ -26,8 +26,9 @@ CHECKPOINT_KIND = "mill checkpoint"  # its format record's kind (hetmill.common.
 
 
 @njit(parallel=True, cache=True)
-def _feed(sizes, key, log_lo, log_hi):
-    """Log-uniform sizes, independently at every cell (so placed at random along z)."""
+def feed_sizes(sizes, key, log_lo, log_hi):
+    """Log-uniform sizes (SPEC §6), independently at every cell (so placed at random along z):
+    the initial charge and the continuous operation's fresh feed."""
     n_points, n_cells = sizes.shape
     for i in prange(n_points):
         for z in range(n_cells):
@@ -65,7 +66,7 @@ class MillState:
         start = np.asarray(streamline_start, dtype=np.int64)
         n = int(start[-1])
         sizes = np.empty((n, M))
-        _feed(sizes, step_key(seed, 0, STREAM_INIT), np.log(lo), np.log(hi))
+        feed_sizes(sizes, step_key(seed, 0, STREAM_INIT), np.log(lo), np.log(hi))
         carried = np.zeros((n_carried, n, M))
         return cls(sizes, carried, np.zeros(start.size - 1, dtype=np.int64), start)
 

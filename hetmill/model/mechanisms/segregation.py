@@ -37,6 +37,13 @@ def row_harmonic_span(sizes, i, inverse=None):
 
 
 @njit(cache=True, error_model="numpy")
+def face_harmonic_mean(harmonic_i, harmonic_j):
+    """s̃ at the face between two points: the harmonic mean of the union of their cells, from
+    each point's s̃ (equal cell counts). Scalars in the kernels, arrays of faces outside."""
+    return 2.0 / (1.0 / harmonic_i + 1.0 / harmonic_j)
+
+
+@njit(cache=True, error_model="numpy")
 def row_mean(sizes, i):
     """Arithmetic mean size s̄ of row i (the s̄ of Eq. 9)."""
     total = 0.0

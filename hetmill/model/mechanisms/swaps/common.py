@@ -120,7 +120,7 @@ def _check_state(sizes, carried, graph):
 
 
 @njit(inline="always", cache=True)
-def _swap_cells(sizes, carried, i, z, j, zp):
+def swap_cells(sizes, carried, i, z, j, zp):
     """Exchange cell (i, z) and cell (j, zp): the size and every carried array."""
     tmp = sizes[i, z]
     sizes[i, z] = sizes[j, zp]

@@ -15,7 +15,8 @@ import numpy as np
 from numba import njit, prange
 
 from hetmill.common.graph import CellGraph, edge_activation, edge_classes
-from hetmill.model.mechanisms.segregation import point_size_statistics, row_harmonic_span, segregation_drift
+from hetmill.model.mechanisms.segregation import (face_harmonic_mean, point_size_statistics, row_harmonic_span,
+                                                  segregation_drift)
 from hetmill.model.mechanisms.swaps.common import (MAX_SUBSTEPS, DiffusivityAtPoints, StepReport, SwapInputs, SwapScheme,
                                              _check_state, _check_substeps)
 from hetmill.model.rng import STREAM_PERMUTATION, STREAM_SWAP, mix64, step_key, uniform
@@ -50,7 +51,7 @@ def _edge_rates(e, harmonic_i, harmonic_j, smallest_i, smallest_j, largest_i, la
     seg = 0.0
     bound = 0.0
     if segregation:
-        face_harmonic = 2.0 / (1.0 / harmonic_i + 1.0 / harmonic_j)  # s̃ of the union of both points
+        face_harmonic = face_harmonic_mean(harmonic_i, harmonic_j)
         seg = l_over_v[e] * face_harmonic * normal_drift[e] / activation[e]
         inverse_span = 1.0 / min(smallest_i, smallest_j) - 1.0 / max(largest_i, largest_j)
         bound = abs(seg) * inverse_span

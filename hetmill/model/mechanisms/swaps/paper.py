@@ -7,9 +7,9 @@ import numpy as np
 from numba import njit, prange
 
 from hetmill.common.graph import CellGraph
-from hetmill.model.mechanisms.segregation import row_harmonic_span, segregation_drift
+from hetmill.model.mechanisms.segregation import face_harmonic_mean, row_harmonic_span, segregation_drift
 from hetmill.model.mechanisms.swaps.common import (MAX_SUBSTEPS, DiffusivityAtPoints, StepReport, SwapInputs, SwapScheme,
-                                             _check_state, _check_substeps, _swap_cells)
+                                             _check_state, _check_substeps, swap_cells)
 from hetmill.model.rng import STREAM_PARTNER, STREAM_SWAP, mix64, step_key, uniform
 
 
@@ -243,7 +243,7 @@ def _paper_apply(sizes, carried, neighbour_start, neighbour_other, chosen_count,
             z = chosen_cell[i, c]
             j = neighbour_other[neighbour_start[i] + chosen_face[i, c]]
             zp = int(uniform(key, i * n_cells + z) * n_cells)
-            _swap_cells(sizes, carried, i, z, j, zp)
+            swap_cells(sizes, carried, i, z, j, zp)
             arrived[i, z] = True
             arrived[j, zp] = True
             swaps += 1
@@ -335,8 +335,7 @@ class PaperScheme(SwapScheme):
         else:  # no mixing: no histogram, no gradient work
             diffusivity = np.zeros(n)
             grad = np.zeros((n, 1, 2))
-        face_harmonic = np.ascontiguousarray(2.0 / (1.0 / harmonic[self._neighbour_owner]
-                                                    + 1.0 / harmonic[self._neighbour_other]))
+        face_harmonic = face_harmonic_mean(harmonic[self._neighbour_owner], harmonic[self._neighbour_other])
         return (face_harmonic, smallest, largest, np.ascontiguousarray(drift), np.ascontiguousarray(diffusivity),
                 phi, grad)
 
@@ -466,7 +465,7 @@ def _paper_late_substeps(sizes, carried, labels, use_labels, log_lo, log_width, 
                         if u < cumulative:
                             j = neighbour_other[neighbour_start[i] + k]
                             zp = int(uniform(partner_key, index) * n_cells)
-                            _swap_cells(sizes, carried, i, z, j, zp)
+                            swap_cells(sizes, carried, i, z, j, zp)
                             arrived[i, z] = True
                             arrived[j, zp] = True
                             swaps += 1
