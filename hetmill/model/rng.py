@@ -15,15 +15,20 @@ _M1 = np.uint64(0xBF58476D1CE4E5B9)
 _M2 = np.uint64(0x94D049BB133111EB)
 _TO_UNIT = 1.0 / 9007199254740992.0  # 2**-53
 
-# Streams keep the draws of different decisions independent at the same step.
-STREAM_SWAP = 1
-STREAM_PARTNER = 2
-STREAM_PERMUTATION = 3
-STREAM_CRUSH = 4
-STREAM_INIT = 5
-STREAM_FEED = 6       # continuous operation: sizes of the fresh feed
-STREAM_DISCHARGE = 7  # continuous operation: which cells leave through the grate
-STREAM_FEED_PLACE = 8  # continuous operation: where in the charge each fresh cell lands
+# Streams keep the draws of different decisions independent at the same step: every stream
+# drawn anywhere is named here, each with its own value (tests/test_rng.py). A value fixes
+# every draw of its stream, so none is ever renumbered: the gaps are kept, not filled.
+STREAM_SWAP = 1                # swap decisions (both schemes; the paper scheme's first sub-step)
+STREAM_PARTNER = 2             # paper scheme: the partner cell of each swap (first sub-step)
+STREAM_PERMUTATION = 3         # pair scheme: the partner order of each edge's cells
+STREAM_CRUSH = 4               # crushing: the breakage draws of each step
+STREAM_INIT = 5                # initial charge: sizes
+STREAM_FEED = 6                # continuous operation: sizes of the fresh feed
+STREAM_DISCHARGE = 7           # continuous operation: which cells leave through the grate
+STREAM_FEED_PLACE = 8          # continuous operation: where in the charge each fresh cell lands
+STREAM_LATE_SWAP = 17          # paper scheme: swap decisions of the local sub-steps after the first
+STREAM_LATE_PARTNER = 18       # paper scheme: partner cells of those sub-steps
+STREAM_INIT_PROPERTIES = 21    # the crushing law's quenched properties (initial charge; feed under its own seed)
 
 
 @njit(inline="always", cache=True)

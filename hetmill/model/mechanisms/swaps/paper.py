@@ -10,7 +10,7 @@ from hetmill.common.graph import CellGraph
 from hetmill.model.mechanisms.segregation import face_harmonic_mean, row_harmonic_span, segregation_drift
 from hetmill.model.mechanisms.swaps.common import (MAX_SUBSTEPS, DiffusivityAtPoints, StepReport, SwapInputs, SwapScheme,
                                              _check_state, _check_substeps, swap_cells)
-from hetmill.model.rng import STREAM_PARTNER, STREAM_SWAP, mix64, step_key, uniform
+from hetmill.model.rng import STREAM_LATE_PARTNER, STREAM_LATE_SWAP, STREAM_PARTNER, STREAM_SWAP, mix64, step_key, uniform
 
 
 
@@ -410,7 +410,7 @@ class PaperScheme(SwapScheme):
             late_swaps, late_clipped = _paper_late_substeps(
                 sizes, carried, label_view, use_labels, *kernel_args, self._neighbour_other,
                 self._neighbour_normal, self._neighbour_l_over_v, dt, self.p_max, clip, busy, substeps, arrived,
-                step_key(self.seed, step, STREAM_SWAP + 16), step_key(self.seed, step, STREAM_PARTNER + 16))
+                step_key(self.seed, step, STREAM_LATE_SWAP), step_key(self.seed, step, STREAM_LATE_PARTNER))
             swaps += late_swaps
             clipped += late_clipped
         return StepReport(int(substeps.max()), float(substeps.mean()), clipped / sizes.size, int(swaps), n_points)
