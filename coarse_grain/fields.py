@@ -19,8 +19,8 @@ kernel phi (kernel.py, integral 1 over x-y) divided by L_z is a 3-D density):
                G for simple shear vx = G y)
     I        = |gamma_dot| sbar sqrt(rho_m / P)              inertial number (sbar = mean DEM
                diameter; 0 where P <= 0)
-    D        = l s^{3/2} |gamma_dot|^{1/2} (P / rho_m)^{1/4}  Eq. 9 (SPEC section 3), a map only:
-               the solver recomputes it with its own local sizes s
+    D        = Eq. 9 (hetmill.common.diffusivity) at the one size s, a map only: the solver
+               recomputes it with its own local sizes
 <.> is the mean over the frames of the sampling window. Pressures are in-plane
 means, consistently for the kinetic and the contact part.
 
@@ -44,6 +44,7 @@ from typing import Iterable
 import numpy as np
 from scipy import ndimage
 
+from hetmill.common.diffusivity import diffusivity
 from hetmill.common.dump import STRESS_COLUMNS, Frame
 from hetmill.common.fields import Fields
 from hetmill.common.ranges import out_of_range
@@ -229,14 +230,6 @@ def shear_rate(velocity_x: np.ndarray, velocity_y: np.ndarray, domain: np.ndarra
     return np.sqrt((dvx_dx - dvy_dy) ** 2 + (dvx_dy + dvy_dx) ** 2)
 
 
-def diffusivity_eq9(shear_rate_: np.ndarray, pressure: np.ndarray, rho_m: float, size: float,
-                    l: float) -> np.ndarray:
-    """Eq. 9, D = l s^2 |gamma_dot| / sqrt(I) = l s^{3/2} |gamma_dot|^{1/2} (P/rho_m)^{1/4};
-    0 where P <= 0 (no contact network, no diffusivity defined)."""
-    positive = np.clip(pressure, 0.0, None)
-    return l * size ** 1.5 * np.sqrt(shear_rate_) * (positive / rho_m) ** 0.25
-
-
 def _derived_fields(grid, slab, params, mean_diameter, width, rho_b, volume_density,
                     velocity_x, velocity_y, kinetic, contact, charge_mass, n_frames, timesteps) -> Fields:
     x, y = grid.x, grid.y
@@ -265,7 +258,7 @@ def _derived_fields(grid, slab, params, mean_diameter, width, rho_b, volume_dens
         kinetic_stress_xx=kinetic[0], kinetic_stress_yy=kinetic[1], kinetic_stress_xy=kinetic[2],
         contact_stress_xx=contact[0], contact_stress_yy=contact[1], contact_stress_xy=contact[2],
         contact_stress_zz=contact[3],
-        diffusivity=diffusivity_eq9(gamma_dot, pressure, slab.rho_m, size, params.diffusivity_l),
+        diffusivity=diffusivity(size, gamma_dot, pressure, slab.rho_m, params.diffusivity_l),
         mask_solid_fraction=float(params.mask_solid_fraction), diffusivity_l=float(params.diffusivity_l),
         diffusivity_size=float(size), n_frames=int(n_frames),
         first_timestep=int(timesteps[0]), last_timestep=int(timesteps[1]),

@@ -11,7 +11,7 @@ from hetmill.kinematics.__main__ import main as kinematics_cli
 from hetmill.kinematics.drum import DrumParameters, rigid_rotation_fields, rolling_drum_fields
 from hetmill.common.fields import load_fields, save_fields
 from hetmill.kinematics.pipeline import KinematicsResult, run_kinematics
-from hetmill.model.mechanisms.mixing import diffusivity
+from hetmill.common.diffusivity import diffusivity
 from hetmill.common import stage_file
 from hetmill.kinematics.tessellation import voronoi_tessellation
 
