@@ -86,19 +86,12 @@ def _mill(args) -> int:
 
 def mill_power_kw(path) -> float | None:
     """The mill's net power (kW) from a DEM run's dem_summary.json (needs the mill's length_m)."""
-    import json
-    from pathlib import Path
+    from liggghts_inputs.runner import mill_net_power_kw
 
-    path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"--dem-summary: {path} does not exist")
-    power = json.loads(path.read_text()).get("power")
-    if power is None:
-        raise ValueError(f"--dem-summary: {path} has no power (a DEM run without the shell torque: rerun the DEM)")
-    if power.get("net_power_kw_mill") is None:
+    power_kw = mill_net_power_kw(path)
+    if power_kw is None:
         print(f"note: {path} has the power per metre only (no length_m under the mill): no specific energy")
-        return None
-    return float(power["net_power_kw_mill"])
+    return power_kw
 
 
 def _mill_ensemble(args) -> int:

@@ -161,6 +161,17 @@ def read_summary(folder: str | Path) -> dict:
     return stage_file.read_json(Path(folder) / SUMMARY_NAME, SUMMARY_KIND)[0]
 
 
+def mill_net_power_kw(summary_path: str | Path) -> float | None:
+    """The whole mill's net power (kW) of a checked dem_summary.json; None when the summary has
+    the power per metre only (the mill has no length_m). ValueError naming the file when it
+    has no power at all."""
+    path = Path(summary_path)
+    power = stage_file.read_json(path, SUMMARY_KIND)[0].get("power")
+    if power is None:
+        raise ValueError(f"{path} has no power (a DEM run without the shell torque: rerun the DEM)")
+    return None if power.get("net_power_kw_mill") is None else float(power["net_power_kw_mill"])
+
+
 def check_run(folder: Path, params: MillParameters, returncode: int, thermo: Thermo,
               errors: list[str]):
     """Raise LiggghtsError for a failed exit, lost atoms, a short run or a short dump."""
