@@ -38,17 +38,20 @@ def test_a_params_file_sets_the_options_and_names_a_bad_key(tmp_path):
     def parser():
         p = argparse.ArgumentParser(prog="stage")
         p.add_argument("--n-streamlines", type=int, default=20)
-        p.add_argument("--diameter", type=float, required=True)
+        p.add_argument("--diameter", type=float)
         return p
 
     params = tmp_path / "params.json"
     params.write_text(json.dumps({"drum": {"diameter": 0.2}, "kinematics": {"n_streamlines": 7}, "code": "x"}))
-    args = parse_args_with_params(parser(), ["--params", str(params)], "drum", "kinematics")
+    args = parse_args_with_params(parser(), ["--params", str(params)], "drum", "kinematics", required=("diameter",))
     assert (args.diameter, args.n_streamlines) == (0.2, 7)
-    args = parse_args_with_params(parser(), ["--params", str(params), "--n-streamlines", "9"], "drum", "kinematics")
+    args = parse_args_with_params(parser(), ["--params", str(params), "--n-streamlines", "9"], "drum", "kinematics",
+                                  required=("diameter",))
     assert args.n_streamlines == 9   # the command line wins
     params.write_text(json.dumps({"kinematics": {"n_streamline": 7}}))
     with pytest.raises(ValueError, match=r"params file .*params.json: keys \['n_streamline'\]"):
         parse_args_with_params(parser(), ["--params", str(params), "--diameter", "1"], "kinematics")
     with pytest.raises(ValueError, match="no 'drum' object"):
         parse_args_with_params(parser(), ["--params", str(params)], "drum")
+    with pytest.raises(SystemExit):  # a required option that neither the command line nor a file gives
+        parse_args_with_params(parser(), [], "drum", required=("diameter",))

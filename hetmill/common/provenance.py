@@ -46,25 +46,28 @@ def read_params(path: str | Path, *sections: str) -> dict:
     return merged
 
 
-def parse_args_with_params(parser: argparse.ArgumentParser, argv, *sections: str) -> argparse.Namespace:
+def parse_args_with_params(parser: argparse.ArgumentParser, argv, *sections: str,
+                           required: tuple[str, ...] = ()) -> argparse.Namespace:
     """parser.parse_args(argv), with `--params FILE`: the values of the file's sections
     become the defaults of the options of the same name (options given win). A key that
-    is no option is an error naming it."""
+    is no option is an error naming it. `required`: the options (by dest) that the command
+    line or the file must give; argparse's own required=True would refuse a value that only
+    the file gives, so the parser leaves those options optional."""
     parser.add_argument("--params", type=Path, help=f"{PARAMS_NAME} written by the stage's Snakemake rule: "
                                                     "its values are the defaults of the options above")
-    pre = argparse.ArgumentParser(add_help=False)
-    pre.add_argument("--params", type=Path)
-    known, _ = pre.parse_known_args(argv)
-    if known.params is not None:
-        values = read_params(known.params, *sections)
-        actions = {action.dest: action for action in parser._actions}
-        unknown = sorted(set(values) - set(actions))
+    args = parser.parse_args(argv)
+    if args.params is not None:
+        values = read_params(args.params, *sections)
+        unknown = sorted(set(values) - set(vars(args)))
         if unknown:
-            raise ValueError(f"params file {known.params}: keys {unknown} are no option of {parser.prog}")
-        for key, value in values.items():
-            actions[key].default = value
-            actions[key].required = False
-    return parser.parse_args(argv)
+            raise ValueError(f"params file {args.params}: keys {unknown} are no option of {parser.prog}")
+        parser.set_defaults(**values)
+        args = parser.parse_args(argv)  # again, so that the options given win over the file
+    missing = [name for name in required if getattr(args, name) is None]
+    if missing:
+        parser.error("the following arguments are required: "
+                     + ", ".join("--" + name.replace("_", "-") for name in missing))
+    return args
 
 
 def write_run_json(folder: str | Path, params: dict) -> Path:

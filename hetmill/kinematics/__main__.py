@@ -51,17 +51,19 @@ def _run(argv: list) -> int:
     if argv and argv[0] == "drum":
         parser = argparse.ArgumentParser(prog="hetmill kinematics drum",
                                          description="kinematics of the analytic rolling-drum field")
-        parser.add_argument("--diameter", type=float, required=True, help="drum diameter (m)")
-        parser.add_argument("--speed-rpm", type=float, required=True, help="rev/min, + counter-clockwise")
+        parser.add_argument("--diameter", type=float, help="drum diameter (m)")
+        parser.add_argument("--speed-rpm", type=float, help="rev/min, + counter-clockwise")
         parser.add_argument("--fill-fraction", type=float, default=0.5)
-        parser.add_argument("--repose-angle-deg", type=float, required=True)
-        parser.add_argument("--grain-size-mm", type=float, required=True)
-        parser.add_argument("--particle-density", type=float, required=True, help="rho_m (kg/m^3)")
+        parser.add_argument("--repose-angle-deg", type=float)
+        parser.add_argument("--grain-size-mm", type=float)
+        parser.add_argument("--particle-density", type=float, help="rho_m (kg/m^3)")
         parser.add_argument("--solid-fraction", type=float, default=0.6)
         parser.add_argument("--layer-thickness-ratio", type=float, default=0.2, help="delta0 / L")
         parser.add_argument("--grid-cells", type=int, default=200, help="cells across the diameter")
         _common(parser)
-        args = parse_args_with_params(parser, argv[1:], "drum", "kinematics")
+        args = parse_args_with_params(parser, argv[1:], "drum", "kinematics",
+                                      required=("diameter", "speed_rpm", "repose_angle_deg", "grain_size_mm",
+                                                "particle_density"))
         params = drum_parameters_from(args)
         with folder_lock(args.out):
             fields = rolling_drum_fields(params)
