@@ -349,7 +349,7 @@ def write_continuous(result: MillResult, out: Path) -> tuple[Path, Path, Path]:
     ax.set_title("residence-time distribution (product window)")
     ax.legend(fontsize=8)
     lag = op.lag_checks
-    change = [np.abs(op.holdup_passing[k] - op.holdup_passing[k - lag]).max() for k in range(lag, len(op.check_steps))]
+    change = [op.holdup_change(lag, k) for k in range(lag, len(op.check_steps))]
     age_change = [op.holdup_age_change(lag, k) for k in range(lag, len(op.check_steps))]
     ax2.semilogy(op.check_steps[lag:] / result.steps_per_revolution, change, "C1-", label="max |Δ passing|")
     ax2.semilogy(op.check_steps[lag:] / result.steps_per_revolution, age_change, "C2-", label="|Δ mean age| / τ")
