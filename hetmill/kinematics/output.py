@@ -19,7 +19,7 @@ from hetmill.common.fields import Fields
 from .pipeline import KinematicsResult
 
 
-def _polydata(xy: np.ndarray, start: np.ndarray, kind: str, closed: bool) -> vtk.vtkPolyData:
+def ring_polydata(xy: np.ndarray, start: np.ndarray, kind: str, closed: bool) -> vtk.vtkPolyData:
     """PolyData of CSR rings: polylines (closed by repeating the first vertex) or polygons."""
     n_rings = start.size - 1
     pts = vtk.vtkPoints()
@@ -40,14 +40,16 @@ def _polydata(xy: np.ndarray, start: np.ndarray, kind: str, closed: bool) -> vtk
     return poly
 
 
-def _add_cell_data(poly: vtk.vtkPolyData, arrays: dict):
+def add_cell_data(poly: vtk.vtkPolyData, arrays: dict):
+    """One float64 cell array per item of `arrays` (name: values in cell order)."""
     for name, values in arrays.items():
         arr = numpy_to_vtk(np.ascontiguousarray(values, dtype=np.float64), deep=True)
         arr.SetName(name)
         poly.GetCellData().AddArray(arr)
 
 
-def _write(poly: vtk.vtkPolyData, path: Path) -> Path:
+def write_polydata(poly: vtk.vtkPolyData, path: Path) -> Path:
+    """The PolyData as a VTK XML file (.vtp) at path."""
     writer = vtk.vtkXMLPolyDataWriter()
     writer.SetFileName(str(path))
     writer.SetInputData(poly)
@@ -71,17 +73,18 @@ def point_table(result: KinematicsResult) -> dict:
 
 def write_vtk(result: KinematicsResult, out: Path) -> list[Path]:
     out = Path(out)
-    lines = _polydata(result.loop_xy, result.loop_start, "lines", closed=True)
-    _add_cell_data(lines, {"period_s": result.streamline_period,
+    lines = ring_polydata(result.loop_xy, result.loop_start, "lines", closed=True)
+    add_cell_data(lines, {"period_s": result.streamline_period,
                            "n_points": result.streamline_n_points.astype(np.float64),
                            "tube": result.streamline_tube.astype(np.float64),
                            "psi_level_kg_per_m_s": result.streamline_level})
-    cells = _polydata(result.cell_xy, result.cell_start, "polys", closed=False)
-    _add_cell_data(cells, point_table(result))
-    return [_write(lines, out / "streamlines.vtp"), _write(cells, out / "tessellation.vtp")]
+    cells = ring_polydata(result.cell_xy, result.cell_start, "polys", closed=False)
+    add_cell_data(cells, point_table(result))
+    return [write_polydata(lines, out / "streamlines.vtp"), write_polydata(cells, out / "tessellation.vtp")]
 
 
-def _rings(xy, start):
+def ring_vertices(xy, start):
+    """CSR rings as a list of their (n_k, 2) vertex arrays (what a PolyCollection draws)."""
     return [xy[start[k]:start[k + 1]] for k in range(start.size - 1)]
 
 
@@ -90,7 +93,7 @@ def plot_streamlines(result: KinematicsResult, fields: Fields, path: Path, title
     fig, ax = plt.subplots(figsize=(7, 6))
     mesh = ax.pcolormesh(fields.x, fields.y, speed, shading="nearest", cmap="viridis")
     fig.colorbar(mesh, ax=ax, label="|v̄| (m/s)")
-    for ring in _rings(result.loop_xy, result.loop_start):
+    for ring in ring_vertices(result.loop_xy, result.loop_start):
         closed = np.vstack([ring, ring[:1]])
         ax.plot(closed[:, 0], closed[:, 1], color="white", lw=0.8)
     dom = np.vstack([result.domain_xy, result.domain_xy[:1]])
@@ -110,7 +113,7 @@ def plot_streamlines(result: KinematicsResult, fields: Fields, path: Path, title
 def plot_tessellation(result: KinematicsResult, path: Path, title: str = "") -> Path:
     ratio = result.point_mass / result.nominal_point_mass
     fig, ax = plt.subplots(figsize=(7, 6))
-    cells = PolyCollection(_rings(result.cell_xy, result.cell_start), array=ratio, cmap="coolwarm",
+    cells = PolyCollection(ring_vertices(result.cell_xy, result.cell_start), array=ratio, cmap="coolwarm",
                            clim=(0.8, 1.2), edgecolor="k", linewidth=0.1)
     ax.add_collection(cells)
     ax.autoscale_view()

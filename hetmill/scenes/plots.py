@@ -1,10 +1,13 @@
-"""Figures, drawn from the files a stage wrote (never from live solver state)."""
+"""Figures, drawn from the files a stage wrote (never from live solver state), and the
+drawing the scenes share (the mill's and the lab drums' cell maps)."""
 from __future__ import annotations
-
 
 from hetmill.common.plotting import plt
 import numpy as np
 import pandas as pd
+from matplotlib.collections import PolyCollection
+
+from hetmill.kinematics.output import ring_vertices
 
 
 def _profile_grid(profile_csv):
@@ -67,3 +70,12 @@ def error_against_M_plot(error_csv, png):
     axes[0].set_ylabel("L1 error of mean size (mm)")
     fig.savefig(png, dpi=110)
     plt.close(fig)
+
+
+def draw_cells(kin, values, ax, clim, cmap="viridis_r"):
+    """The Voronoi cells of a KinematicsResult coloured by one value per point."""
+    cells = PolyCollection(ring_vertices(kin.cell_xy, kin.cell_start), array=values, cmap=cmap, clim=clim, edgecolor="none")
+    ax.add_collection(cells)
+    ax.autoscale_view()
+    ax.set_aspect("equal")
+    return cells

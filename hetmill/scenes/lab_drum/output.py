@@ -12,10 +12,10 @@ import numpy as np
 import pandas as pd
 from matplotlib.colors import LinearSegmentedColormap
 
-from hetmill.kinematics.output import _add_cell_data, _polydata, _write
+from hetmill.kinematics.output import add_cell_data, ring_polydata, write_polydata
 from hetmill.kinematics.pipeline import KinematicsResult
-from hetmill.scenes.lab_drum.run import LabDrumResult, _jsonable, revolutions_to_fraction
-from hetmill.scenes.mill.output import draw_cells
+from hetmill.scenes.lab_drum.run import LabDrumResult, jsonable, revolutions_to_fraction
+from hetmill.scenes.plots import draw_cells
 
 # Fig. 9's two colours: blue (left half / large grains) and yellow (right half / small grains)
 BLUE_YELLOW = LinearSegmentedColormap.from_list("blue_yellow", ["#1f3f9a", "#f5d300"])
@@ -63,15 +63,15 @@ def write_run(result: LabDrumResult, kin: KinematicsResult, out: Path, kinematic
     pd.DataFrame(table).to_csv(out / "index.csv", index=False)
     np.savez_compressed(out / "states.npz", revolutions=result.state_revolutions, states=result.states,
                         point_xy=kin.point_xy)
-    poly = _polydata(kin.cell_xy, kin.cell_start, "polys", closed=False)
+    poly = ring_polydata(kin.cell_xy, kin.cell_start, "polys", closed=False)
     value = "colour" if c.scene == "mixing" else "mean_size_mm"
     scale = 1.0 if c.scene == "mixing" else 1e3
-    _add_cell_data(poly, {f"{value}_rev_{r:g}": s * scale for r, s in zip(result.state_revolutions, result.states)})
-    _write(poly, out / "states.vtp")
+    add_cell_data(poly, {f"{value}_rev_{r:g}": s * scale for r, s in zip(result.state_revolutions, result.states)})
+    write_polydata(poly, out / "states.vtp")
     parameter = f"l = {c.mixing_l:g}" if c.scene == "mixing" else f"c_o = {c.c0_per_s:g} 1/s"
     states_figure(kin, c.scene, [f"{r:g} rev" for r in result.state_revolutions], result.states,
                   f"{c.scene} drum, {parameter}, M = {c.M}, seed {c.seed}", out / "states.png", c.sizes_mm, c.M)
-    info = {"config": _jsonable(asdict(c)), "kinematics": str(kinematics_path), "n_points": int(kin.point_xy.shape[0]),
+    info = {"config": jsonable(asdict(c)), "kinematics": str(kinematics_path), "n_points": int(kin.point_xy.shape[0]),
             "steps": result.steps, "swap_passes": result.swap_passes, **result.extra, "swaps": result.swaps,
             "wall_s": result.wall_s, f"{name}_final": float(result.index[-1]),
             f"{name}_at_revolution": {f"{r:g}": float(np.interp(r, result.revolution, result.index))

@@ -319,7 +319,7 @@ def calibrate(kin: KinematicsResult, base: LabDrumConfig, target: float, bracket
     function = segregation_revolutions if base.scene == "segregation" else mixing_index
     parameter = "c0_per_s" if base.scene == "segregation" else "mixing_l"
     report = {"scene": base.scene, "parameter": parameter, "target": target, "bracket": list(bracket),
-              "base": _jsonable(asdict(base)), "runs": runs}
+              "base": jsonable(asdict(base)), "runs": runs}
     try:
         value, _ = bisect_log(function, bracket[0], bracket[1], target, rel_tol, max_evaluations)
         report.update(found=True, value=value)
@@ -328,5 +328,6 @@ def calibrate(kin: KinematicsResult, base: LabDrumConfig, target: float, bracket
     return report
 
 
-def _jsonable(values: dict) -> dict:
+def jsonable(values: dict) -> dict:
+    """values with every number a JSON one (numpy scalars and arrays' floats as float)."""
     return json.loads(json.dumps(values, default=float))

@@ -12,13 +12,13 @@ from pathlib import Path
 from hetmill.common.plotting import plt
 import numpy as np
 import pandas as pd
-from matplotlib.collections import PolyCollection
 
 from hetmill.model.engineering import engineering_summary, percent_passing, rosin_rammler_passing_pct, sieve_table, sqrt2_sieves_mm
-from hetmill.kinematics.output import _add_cell_data, _polydata, _rings, _write
+from hetmill.kinematics.output import add_cell_data, ring_polydata, write_polydata
 from hetmill.model.mechanisms.segregation import point_size_statistics, segregation_drift
 from hetmill.model.screening import cdf, d50, pass_probability, row_medians
 from hetmill.model.solver import MillResult
+from hetmill.scenes.plots import draw_cells
 
 SIZE_GRID_M = np.geomspace(1e-4, 0.3, 241)
 MAX_GIF_FRAMES = 120
@@ -134,22 +134,13 @@ def write_psd(result: MillResult, out: Path) -> tuple[Path, Path]:
     return csv, png
 
 
-def draw_cells(kin, values, ax, clim, cmap="viridis_r"):
-    """The Voronoi cells of a KinematicsResult coloured by one value per point."""
-    cells = PolyCollection(_rings(kin.cell_xy, kin.cell_start), array=values, cmap=cmap, clim=clim, edgecolor="none")
-    ax.add_collection(cells)
-    ax.autoscale_view()
-    ax.set_aspect("equal")
-    return cells
-
-
 def write_d50_field(result: MillResult, out: Path) -> tuple[Path, Path]:
     h, kin = result.history, result.kinematics
     labels = _revolution_labels(result)
     fields = {f"d50_mm_rev_{label}": row_medians(s) * 1e3 for label, s in zip(labels, h.output_sizes)}
-    poly = _polydata(kin.cell_xy, kin.cell_start, "polys", closed=False)
-    _add_cell_data(poly, fields)
-    vtp = _write(poly, out / "d50_field.vtp")
+    poly = ring_polydata(kin.cell_xy, kin.cell_start, "polys", closed=False)
+    add_cell_data(poly, fields)
+    vtp = write_polydata(poly, out / "d50_field.vtp")
     clim = (0.0, max(float(np.percentile(next(iter(fields.values())), 99)), 1.0))
     fig, axes = plt.subplots(1, len(labels), figsize=(3.2 * len(labels), 3.4), squeeze=False)
     for ax, label in zip(axes[0], labels):

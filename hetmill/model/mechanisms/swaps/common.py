@@ -14,7 +14,8 @@ from hetmill.model.mechanisms.segregation import point_mean_sizes
 MAX_SUBSTEPS = 100_000
 
 
-def _check_substeps(worst: float, dt: float, scheme: str):
+def check_substeps(worst: float, dt: float, scheme: str):
+    """ValueError when a step of Δt = dt needs more than MAX_SUBSTEPS local sub-steps somewhere."""
     if not worst <= MAX_SUBSTEPS:
         raise ValueError(f"{scheme} scheme: Δt = {dt:.3g} s needs {worst:.3g} local sub-steps (more than "
                          f"{MAX_SUBSTEPS}); take a Δt closer to stable_dt()")
@@ -110,7 +111,8 @@ class SwapScheme:
         raise NotImplementedError
 
 
-def _check_state(sizes, carried, graph):
+def check_state(sizes, carried, graph):
+    """ValueError unless sizes (N, M) and carried (K, N, M) fit the graph's N points."""
     if sizes.ndim != 2 or sizes.shape[0] != graph.n_cells:
         raise ValueError(f"state has shape {sizes.shape}; expected ({graph.n_cells}, M)")
     if sizes.shape[1] < 1:

@@ -18,7 +18,7 @@ from hetmill.common.graph import CellGraph, edge_activation, edge_classes
 from hetmill.model.mechanisms.segregation import (face_harmonic_mean, point_size_statistics, row_harmonic_span,
                                                   segregation_drift)
 from hetmill.model.mechanisms.swaps.common import (MAX_SUBSTEPS, DiffusivityAtPoints, StepReport, SwapInputs, SwapScheme,
-                                             _check_state, _check_substeps)
+                                             check_state, check_substeps)
 from hetmill.model.rng import STREAM_PERMUTATION, STREAM_SWAP, mix64, step_key, uniform
 
 # The kernels compile with error_model="numpy": a float division is then one instruction,
@@ -326,7 +326,7 @@ class PairScheme(SwapScheme):
         return self.p_max / np.quantile(positive, quantile)
 
     def advance(self, sizes, carried, dt: float, inputs: SwapInputs, step: int, slot_of_point=None) -> StepReport:
-        _check_state(sizes, carried, self.graph)
+        check_state(sizes, carried, self.graph)
         if not inputs.active or self.graph.n_edges == 0:
             return StepReport()
         slot_of_point = self._identity if slot_of_point is None else slot_of_point
@@ -343,7 +343,7 @@ class PairScheme(SwapScheme):
                    self._partner, self._inverse, self._chunk_swaps, self._chunk_max, self._chunk_total)
         worst = int(self._chunk_max.max())
         if not self.exact_substeps:  # exact: one draw per pair whatever Δt
-            _check_substeps(worst, dt, "pair")
+            check_substeps(worst, dt, "pair")
         n_active = len(active)
         return StepReport(max(worst, 1), float(self._chunk_total.sum()) / n_active if n_active else 0.0, 0.0,
                           int(self._chunk_swaps.sum()), n_active)

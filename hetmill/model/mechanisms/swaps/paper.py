@@ -9,7 +9,7 @@ from numba import njit, prange
 from hetmill.common.graph import CellGraph
 from hetmill.model.mechanisms.segregation import face_harmonic_mean, row_harmonic_span, segregation_drift
 from hetmill.model.mechanisms.swaps.common import (MAX_SUBSTEPS, DiffusivityAtPoints, StepReport, SwapInputs, SwapScheme,
-                                             _check_state, _check_substeps, swap_cells)
+                                             check_state, check_substeps, swap_cells)
 from hetmill.model.rng import STREAM_LATE_PARTNER, STREAM_LATE_SWAP, STREAM_PARTNER, STREAM_SWAP, mix64, step_key, uniform
 
 
@@ -367,7 +367,7 @@ class PaperScheme(SwapScheme):
     def advance(self, sizes, carried, dt: float, inputs: SwapInputs, step: int, slot_of_point=None) -> StepReport:
         """SwapScheme.advance. The kernels work by point: with slot_of_point the
         state is gathered into point order, advanced and scattered back."""
-        _check_state(sizes, carried, self.graph)
+        check_state(sizes, carried, self.graph)
         if not inputs.active or self.graph.n_edges == 0:
             return StepReport()
         if slot_of_point is None:
@@ -384,7 +384,7 @@ class PaperScheme(SwapScheme):
         bound = self.rate_bounds(fields)
         clip = self.timestep == "volume_average"
         if not clip:
-            _check_substeps(float(np.max(bound, initial=0.0)) * dt / self.p_max, dt, "paper")
+            check_substeps(float(np.max(bound, initial=0.0)) * dt / self.p_max, dt, "paper")
         label_view, use_labels = self._labels(sizes, labels)
         n_points, n_cells = sizes.shape
         substeps = np.empty(n_points, dtype=np.int64)
