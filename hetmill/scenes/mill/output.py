@@ -9,19 +9,16 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import matplotlib
+from hetmill.common.plotting import plt
+import numpy as np
+import pandas as pd
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-from matplotlib.collections import PolyCollection  # noqa: E402
-
-from hetmill.model.engineering import engineering_summary, percent_passing, rosin_rammler_passing_pct, sieve_table, sqrt2_sieves_mm  # noqa: E402
-from hetmill.kinematics.output import _add_cell_data, _polydata, _rings, _write  # noqa: E402
-from hetmill.model.mechanisms.segregation import point_size_statistics, segregation_drift  # noqa: E402
-from hetmill.model.screening import cdf, d50, pass_probability, row_medians  # noqa: E402
-from hetmill.model.solver import MillResult  # noqa: E402
+from hetmill.model.engineering import engineering_summary, percent_passing, rosin_rammler_passing_pct, sieve_table, sqrt2_sieves_mm
+from hetmill.kinematics.output import add_cell_data, ring_polydata, write_polydata
+from hetmill.model.mechanisms.segregation import point_size_statistics, segregation_drift
+from hetmill.model.screening import cdf, d50, pass_probability, row_medians
+from hetmill.model.solver import MillResult
+from hetmill.scenes.plots import draw_cells
 
 SIZE_GRID_M = np.geomspace(1e-4, 0.3, 241)
 MAX_GIF_FRAMES = 120
@@ -137,22 +134,13 @@ def write_psd(result: MillResult, out: Path) -> tuple[Path, Path]:
     return csv, png
 
 
-def draw_cells(kin, values, ax, clim, cmap="viridis_r"):
-    """The Voronoi cells of a KinematicsResult coloured by one value per point."""
-    cells = PolyCollection(_rings(kin.cell_xy, kin.cell_start), array=values, cmap=cmap, clim=clim, edgecolor="none")
-    ax.add_collection(cells)
-    ax.autoscale_view()
-    ax.set_aspect("equal")
-    return cells
-
-
 def write_d50_field(result: MillResult, out: Path) -> tuple[Path, Path]:
     h, kin = result.history, result.kinematics
     labels = _revolution_labels(result)
     fields = {f"d50_mm_rev_{label}": row_medians(s) * 1e3 for label, s in zip(labels, h.output_sizes)}
-    poly = _polydata(kin.cell_xy, kin.cell_start, "polys", closed=False)
-    _add_cell_data(poly, fields)
-    vtp = _write(poly, out / "d50_field.vtp")
+    poly = ring_polydata(kin.cell_xy, kin.cell_start, "polys", closed=False)
+    add_cell_data(poly, fields)
+    vtp = write_polydata(poly, out / "d50_field.vtp")
     clim = (0.0, max(float(np.percentile(next(iter(fields.values())), 99)), 1.0))
     fig, axes = plt.subplots(1, len(labels), figsize=(3.2 * len(labels), 3.4), squeeze=False)
     for ax, label in zip(axes[0], labels):
@@ -352,7 +340,7 @@ def write_continuous(result: MillResult, out: Path) -> tuple[Path, Path, Path]:
     ax.set_title("residence-time distribution (product window)")
     ax.legend(fontsize=8)
     lag = op.lag_checks
-    change = [np.abs(op.holdup_passing[k] - op.holdup_passing[k - lag]).max() for k in range(lag, len(op.check_steps))]
+    change = [op.holdup_change(lag, k) for k in range(lag, len(op.check_steps))]
     age_change = [op.holdup_age_change(lag, k) for k in range(lag, len(op.check_steps))]
     ax2.semilogy(op.check_steps[lag:] / result.steps_per_revolution, change, "C1-", label="max |Δ passing|")
     ax2.semilogy(op.check_steps[lag:] / result.steps_per_revolution, age_change, "C2-", label="|Δ mean age| / τ")

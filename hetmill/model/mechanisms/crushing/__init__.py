@@ -30,7 +30,7 @@ from hetmill.model.mechanisms.crushing.laws import DEFAULT_MODEL, LAWS, LawShape
 from hetmill.model.mechanisms.crushing.parameters import CrushingParameters
 from hetmill.model.mechanisms.crushing.kernel import (DAMAGE, IMPACT_FACTOR, STRENGTH, crush_step,
                                                       draw_properties, law_constants)
-from hetmill.model.rng import STREAM_CRUSH, STREAM_INIT, step_key
+from hetmill.model.rng import STREAM_CRUSH, STREAM_INIT_PROPERTIES, step_key
 
 
 class KineticCrushing(Mechanism):
@@ -74,7 +74,7 @@ class KineticCrushing(Mechanism):
     def initial_properties(self, sizes: np.ndarray, out: np.ndarray) -> None:
         """Fill this law's rows of out (σ_c; ξ when quenched; D = 0 when damaging)."""
         p = self.p
-        draw_properties(sizes, out, step_key(self.seed, 0, STREAM_INIT + 16), p.strength_reference,
+        draw_properties(sizes, out, step_key(self.seed, 0, STREAM_INIT_PROPERTIES), p.strength_reference,
                         p.reference_size, p.strength_modulus, p.velocity_modulus, self.shape.quenched_xi,
                         self.shape.damage)
 

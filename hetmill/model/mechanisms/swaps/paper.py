@@ -7,10 +7,10 @@ import numpy as np
 from numba import njit, prange
 
 from hetmill.common.graph import CellGraph
-from hetmill.model.mechanisms.segregation import row_harmonic_span, segregation_drift
+from hetmill.model.mechanisms.segregation import face_harmonic_mean, row_harmonic_span, segregation_drift
 from hetmill.model.mechanisms.swaps.common import (MAX_SUBSTEPS, DiffusivityAtPoints, StepReport, SwapInputs, SwapScheme,
-                                             _check_state, _check_substeps, _swap_cells)
-from hetmill.model.rng import STREAM_PARTNER, STREAM_SWAP, mix64, step_key, uniform
+                                             check_state, check_substeps, swap_cells)
+from hetmill.model.rng import STREAM_LATE_PARTNER, STREAM_LATE_SWAP, STREAM_PARTNER, STREAM_SWAP, mix64, step_key, uniform
 
 
 
@@ -243,7 +243,7 @@ def _paper_apply(sizes, carried, neighbour_start, neighbour_other, chosen_count,
             z = chosen_cell[i, c]
             j = neighbour_other[neighbour_start[i] + chosen_face[i, c]]
             zp = int(uniform(key, i * n_cells + z) * n_cells)
-            _swap_cells(sizes, carried, i, z, j, zp)
+            swap_cells(sizes, carried, i, z, j, zp)
             arrived[i, z] = True
             arrived[j, zp] = True
             swaps += 1
@@ -335,8 +335,7 @@ class PaperScheme(SwapScheme):
         else:  # no mixing: no histogram, no gradient work
             diffusivity = np.zeros(n)
             grad = np.zeros((n, 1, 2))
-        face_harmonic = np.ascontiguousarray(2.0 / (1.0 / harmonic[self._neighbour_owner]
-                                                    + 1.0 / harmonic[self._neighbour_other]))
+        face_harmonic = face_harmonic_mean(harmonic[self._neighbour_owner], harmonic[self._neighbour_other])
         return (face_harmonic, smallest, largest, np.ascontiguousarray(drift), np.ascontiguousarray(diffusivity),
                 phi, grad)
 
@@ -368,7 +367,7 @@ class PaperScheme(SwapScheme):
     def advance(self, sizes, carried, dt: float, inputs: SwapInputs, step: int, slot_of_point=None) -> StepReport:
         """SwapScheme.advance. The kernels work by point: with slot_of_point the
         state is gathered into point order, advanced and scattered back."""
-        _check_state(sizes, carried, self.graph)
+        check_state(sizes, carried, self.graph)
         if not inputs.active or self.graph.n_edges == 0:
             return StepReport()
         if slot_of_point is None:
@@ -385,7 +384,7 @@ class PaperScheme(SwapScheme):
         bound = self.rate_bounds(fields)
         clip = self.timestep == "volume_average"
         if not clip:
-            _check_substeps(float(np.max(bound, initial=0.0)) * dt / self.p_max, dt, "paper")
+            check_substeps(float(np.max(bound, initial=0.0)) * dt / self.p_max, dt, "paper")
         label_view, use_labels = self._labels(sizes, labels)
         n_points, n_cells = sizes.shape
         substeps = np.empty(n_points, dtype=np.int64)
@@ -411,7 +410,7 @@ class PaperScheme(SwapScheme):
             late_swaps, late_clipped = _paper_late_substeps(
                 sizes, carried, label_view, use_labels, *kernel_args, self._neighbour_other,
                 self._neighbour_normal, self._neighbour_l_over_v, dt, self.p_max, clip, busy, substeps, arrived,
-                step_key(self.seed, step, STREAM_SWAP + 16), step_key(self.seed, step, STREAM_PARTNER + 16))
+                step_key(self.seed, step, STREAM_LATE_SWAP), step_key(self.seed, step, STREAM_LATE_PARTNER))
             swaps += late_swaps
             clipped += late_clipped
         return StepReport(int(substeps.max()), float(substeps.mean()), clipped / sizes.size, int(swaps), n_points)
@@ -466,7 +465,7 @@ def _paper_late_substeps(sizes, carried, labels, use_labels, log_lo, log_width, 
                         if u < cumulative:
                             j = neighbour_other[neighbour_start[i] + k]
                             zp = int(uniform(partner_key, index) * n_cells)
-                            _swap_cells(sizes, carried, i, z, j, zp)
+                            swap_cells(sizes, carried, i, z, j, zp)
                             arrived[i, z] = True
                             arrived[j, zp] = True
                             swaps += 1
