@@ -1,7 +1,7 @@
 """`python -m coarse_grain DUMP --summary dem_summary.json --out DIR`: the stage as a command.
 
 Writes DIR/fields.npz (the contract of docs/coarse_grain.md), DIR/fields.vti
-(ParaView), the PNG maps and DIR/run.json (parameters, inputs, frame count, time).
+(ParaView), DIR/fields.nc (xarray, NetCDF), the PNG maps and DIR/run.json (parameters, inputs, frame count, time).
 """
 from __future__ import annotations
 
@@ -19,6 +19,7 @@ from hetmill.common import stage_file
 from hetmill.common.folder_lock import folder_lock
 
 from .fields import REQUIRED_COLUMNS, CoarseGrainParams, MillSlab, coarse_grain, mask_mass_fraction
+from .netcdf_io import write_netcdf
 from .plots import plot_maps
 from .vtk_io import write_vti
 
@@ -84,6 +85,7 @@ def run(dump: str | Path | list, summary_path: str | Path, out: str | Path,
     save_fields(fields_, out / "fields.npz",
                 stage_file.inputs_hash({"dem_summary": summary_record["checksum"], "params": params_record}))
     write_vti(fields_, out / "fields.vti")
+    write_netcdf(fields_, out / "fields.nc")
     figures = [p.name for p in plot_maps(fields_, out)] if plots else []
     summary_mass = summary.get("total_particle_mass_kg")
     if summary_mass and abs(fields_.charge_mass / summary_mass - 1) > 0.01:
@@ -102,7 +104,7 @@ def run(dump: str | Path | list, summary_path: str | Path, out: str | Path,
         "charge_mass_kg": fields_.charge_mass, "summary_total_particle_mass_kg": summary_mass,
         "mask_mass_fraction": mask_mass_fraction(fields_),
         "coarse_grain_wall_time_s": coarse_grain_s, "total_wall_time_s": time.perf_counter() - start,
-        "outputs": ["fields.npz", "fields.vti"] + figures,
+        "outputs": ["fields.npz", "fields.vti", "fields.nc"] + figures,
     }
     write_run_json(out, record)
     return record

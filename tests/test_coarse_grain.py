@@ -7,6 +7,7 @@ import json
 import numba
 import numpy as np
 import pytest
+import xarray as xr
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -361,7 +362,7 @@ def write_summary(path, **overrides):
     return stage_file.write_json(path, {k: v for k, v in summary.items() if v is not None}, "DEM summary", "")
 
 
-def test_cli_writes_fields_vti_and_maps(tmp_path):
+def test_cli_writes_fields_vti_netcdf_and_maps(tmp_path):
     path = tmp_path / "particles.dump"
     write_frames(path, frames(rigid_rotation(2.0), n_frames=5))  # timesteps 1000..5000
     summary = write_summary(tmp_path / "dem_summary.json")
@@ -383,6 +384,16 @@ def test_cli_writes_fields_vti_and_maps(tmp_path):
     np.testing.assert_allclose(arrays["velocity"][..., 1], fields_.velocity_y)
     assert scalars["charge_mass"] == pytest.approx(fields_.charge_mass)
     assert units["kinetic_pressure"] == "Pa" and units["velocity"] == "m/s"
+    netcdf = xr.open_dataset(out / "fields.nc", engine="scipy")
+    np.testing.assert_array_equal(netcdf.x.values, fields_.x)
+    np.testing.assert_array_equal(netcdf.y.values, fields_.y)
+    assert netcdf.x.attrs["units"] == "m" and netcdf.y.attrs["units"] == "m"
+    for name in fields_.names("grid"):
+        assert netcdf[name].dims == ("y", "x") and netcdf[name].attrs["units"] == UNITS[name]
+        np.testing.assert_array_equal(netcdf[name].values, getattr(fields_, name))
+    for name in fields_.names("scalar"):
+        assert float(netcdf[name]) == pytest.approx(float(getattr(fields_, name)))
+        assert netcdf[name].attrs["units"] == UNITS[name]
 
 
 def test_cli_takes_per_frame_files(tmp_path):

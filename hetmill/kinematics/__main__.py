@@ -4,7 +4,8 @@
     python -m hetmill.kinematics drum --diameter 0.138 --speed-rpm 4.5 --fill-fraction 0.5 \\
         --repose-angle-deg 20.6 --grain-size-mm 1.8 --particle-density 1100 --out DIR ...
 
-Writes DIR/kinematics.npz, report.json, streamlines.vtp, tessellation.vtp,
+Writes DIR/kinematics.npz, report.json, streamlines.vtp, tessellation.vtp, fields.vti and
+kinematics.vtm (the three in one ParaView data set),
 streamlines.png, tessellation.png, mass_histogram.png and run.json (the drum
 variant also its analytic fields.npz).
 """

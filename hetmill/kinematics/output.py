@@ -50,6 +50,15 @@ def _add_cell_data(poly: vtk.vtkPolyData, arrays: dict):
         poly.GetCellData().AddArray(arr)
 
 
+def _add_field_data(data: vtk.vtkDataObject, values: dict):
+    """One-value field-data arrays (per data set, not per cell: a time step's revolution)."""
+    for name, value in values.items():
+        array = vtk.vtkDoubleArray()
+        array.SetName(name)
+        array.InsertNextValue(float(value))
+        data.GetFieldData().AddArray(array)
+
+
 def _write(poly: vtk.vtkPolyData, path: Path) -> Path:
     writer = vtk.vtkXMLPolyDataWriter()
     writer.SetFileName(str(path))
@@ -82,6 +91,22 @@ def write_vtk(result: KinematicsResult, out: Path) -> list[Path]:
     cells = _polydata(result.cell_xy, result.cell_start, "polys", closed=False)
     _add_cell_data(cells, point_table(result))
     return [_write(lines, out / "streamlines.vtp"), _write(cells, out / "tessellation.vtp")]
+
+
+def write_multiblock(fields: Fields, out: Path, blocks: list[Path]) -> Path:
+    """kinematics.vtm: one ParaView data set of the fields (a fields.vti beside it, written
+    here so the folder stands alone) and the given .vtp files, by relative path."""
+    from xml.sax.saxutils import quoteattr
+
+    from coarse_grain.vtk_io import write_vti
+
+    files = [write_vti(fields, out / "fields.vti")] + list(blocks)
+    entries = [f'    <DataSet index="{k}" name={quoteattr(p.stem)} file={quoteattr(p.name)}/>'
+               for k, p in enumerate(files)]
+    path = out / "kinematics.vtm"
+    path.write_text('<?xml version="1.0"?>\n<VTKFile type="vtkMultiBlockDataSet" version="1.0">\n'
+                    "  <vtkMultiBlockDataSet>\n" + "\n".join(entries) + "\n  </vtkMultiBlockDataSet>\n</VTKFile>\n")
+    return path
 
 
 def _rings(xy, start):
@@ -148,14 +173,15 @@ def plot_mass_histogram(result: KinematicsResult, path: Path, title: str = "") -
 def write_outputs(result: KinematicsResult, fields: Fields, out: Path, title: str = "",
                   inputs_hash: str = "") -> list[Path]:
     """kinematics.npz (for the solver; its format record names inputs_hash), report.json,
-    two .vtp files and three PNGs."""
+    two .vtp files, kinematics.vtm (those and fields.vti, for ParaView) and three PNGs."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     paths = [result.save(out / "kinematics.npz", inputs_hash)]
     report = out / "report.json"
     report.write_text(json.dumps(result.report, indent=2, default=float) + "\n")
     paths.append(report)
-    paths += write_vtk(result, out)
+    vtk_files = write_vtk(result, out)
+    paths += vtk_files + [write_multiblock(fields, out, vtk_files)]
     paths.append(plot_streamlines(result, fields, out / "streamlines.png", title))
     paths.append(plot_tessellation(result, out / "tessellation.png", title))
     paths.append(plot_mass_histogram(result, out / "mass_histogram.png", title))

@@ -3,6 +3,7 @@
 KINEMATICS = config["kinematics"]
 LAB_DRUMS = config.get("lab_drums", {})
 # Each kinematics folder holds kinematics.npz, report.json, streamlines.vtp, tessellation.vtp,
+# fields.vti and kinematics.vtm (the three for ParaView),
 # streamlines.png, tessellation.png, mass_histogram.png and run.json (a drum's also fields.npz).
 
 
