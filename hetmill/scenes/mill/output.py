@@ -18,7 +18,7 @@ import pandas as pd  # noqa: E402
 from matplotlib.collections import PolyCollection  # noqa: E402
 
 from hetmill.model.engineering import engineering_summary, percent_passing, rosin_rammler_passing_pct, sieve_table, sqrt2_sieves_mm  # noqa: E402
-from hetmill.kinematics.output import _add_cell_data, _polydata, _rings, _write  # noqa: E402
+from hetmill.kinematics.output import _add_cell_data, _add_field_data, _polydata, _rings, _write  # noqa: E402
 from hetmill.model.mechanisms.segregation import point_size_statistics, segregation_drift  # noqa: E402
 from hetmill.model.screening import cdf, d50, pass_probability, row_medians  # noqa: E402
 from hetmill.model.solver import MillResult  # noqa: E402
@@ -110,16 +110,23 @@ def tracer_jumps(result: MillResult) -> float:
     return float(np.count_nonzero(np.diff(ring, axis=0)) / point.shape[1] / (result.n_steps / result.steps_per_revolution))
 
 
-def write_psd(result: MillResult, out: Path) -> tuple[Path, Path]:
-    h, c = result.history, result.config
+def psd_table(result: MillResult) -> pd.DataFrame:
+    """Mass fraction finer than every size of SIZE_GRID_M (size_mm): the whole mill at every
+    output revolution (finer_rev_<revolution>) and the grate product (finer_product)."""
     table = {"size_mm": SIZE_GRID_M * 1e3}
-    labels = _revolution_labels(result)
-    for label, sizes in zip(labels, h.output_sizes):
+    for label, sizes in zip(_revolution_labels(result), result.history.output_sizes):
         table[f"finer_rev_{label}"] = cdf(sizes, SIZE_GRID_M)
     product_sizes, product_weights = streams(result)["product"]
     table["finer_product"] = cdf(product_sizes, SIZE_GRID_M, product_weights)
+    return pd.DataFrame(table)
+
+
+def write_psd(result: MillResult, out: Path) -> tuple[Path, Path]:
+    c = result.config
+    table = psd_table(result)
+    labels = _revolution_labels(result)
     csv = out / "psd.csv"
-    pd.DataFrame(table).to_csv(csv, index=False)
+    table.to_csv(csv, index=False)
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
     for label in labels:
         ax.semilogx(table["size_mm"], table[f"finer_rev_{label}"], label=f"{label} rev")
@@ -165,6 +172,74 @@ def write_d50_field(result: MillResult, out: Path) -> tuple[Path, Path]:
     fig.savefig(png, dpi=130, bbox_inches="tight")
     plt.close(fig)
     return vtp, png
+
+
+# the per-point size percentiles of d50_field.nc and the ParaView series (mm); d50 is the
+# median of d50_field.vtp
+PERCENTILES = {"d10_mm": 10.0, "d50_mm": 50.0, "d80_mm": 80.0}
+
+
+def point_percentiles_mm(sizes_by_point: np.ndarray) -> dict:
+    """d10, d50 and d80 of every point (row) of an (N, M) array of equal-mass cells, mm."""
+    values = {name: np.percentile(sizes_by_point, q, axis=1) * 1e3 for name, q in PERCENTILES.items()}
+    values["d50_mm"] = row_medians(sizes_by_point) * 1e3
+    return values
+
+
+def d50_dataset(result: MillResult):
+    """xarray Dataset of the size percentiles of every point at every output revolution:
+    d10_mm, d50_mm, d80_mm over (point, revolution), the whole mill's d50 (mill_d50_mm) over
+    revolution; coordinates x, y (m) and streamline (0 the outermost) of each point, and
+    time_s of each revolution."""
+    import xarray as xr
+
+    h, kin = result.history, result.kinematics
+    per_output = [point_percentiles_mm(sizes) for sizes in h.output_sizes]
+    unit = {"units": "mm"}
+    data = {name: (("point", "revolution"), np.column_stack([p[name] for p in per_output]),
+                   {**unit, "long_name": f"{name[:3]} of the point's cells"}) for name in PERCENTILES}
+    data["mill_d50_mm"] = ("revolution", np.array([d50(sizes) * 1e3 for sizes in h.output_sizes]),
+                           {**unit, "long_name": "d50 of the whole mill"})
+    ring = np.repeat(np.arange(kin.n_streamlines), kin.streamline_n_points)
+    coords = {"point": np.arange(kin.point_xy.shape[0]),
+              "revolution": ("revolution", h.output_steps / result.steps_per_revolution, {"units": "1"}),
+              "time_s": ("revolution", h.output_steps * kin.dt, {"units": "s"}),
+              "x": ("point", kin.point_xy[:, 0], {"units": "m"}), "y": ("point", kin.point_xy[:, 1], {"units": "m"}),
+              "streamline": ("point", ring, {"units": "1", "long_name": "streamline, 0 the outermost"})}
+    return xr.Dataset(data, coords=coords, attrs={"M": result.config.M, "seed": result.config.seed})
+
+
+def write_d50_netcdf(result: MillResult, out: Path) -> Path:
+    """d50_field.nc: d50_dataset as NetCDF3 (xarray's scipy engine, no C library)."""
+    path = out / "d50_field.nc"
+    d50_dataset(result).to_netcdf(path, engine="scipy")
+    return path
+
+
+SERIES_FOLDER = "d50_field_series"
+
+
+def write_d50_series(result: MillResult, out: Path) -> Path:
+    """d50_field.pvd: a ParaView time series (time in s), one d50_field_series/rev_<k>.vtp per
+    output revolution with d10_mm, d50_mm and d80_mm as cell data (one Voronoi polygon per
+    point) and the revolution and the whole mill's d50 (mill_d50_mm) as field data."""
+    from xml.sax.saxutils import quoteattr
+
+    data = d50_dataset(result)
+    (out / SERIES_FOLDER).mkdir(exist_ok=True)
+    entries = []
+    for k in range(data.sizes["revolution"]):
+        step = data.isel(revolution=k)
+        poly = _polydata(result.kinematics.cell_xy, result.kinematics.cell_start, "polys", closed=False)
+        _add_cell_data(poly, {name: step[name].values for name in PERCENTILES})
+        _add_field_data(poly, {"revolution": float(step.revolution), "mill_d50_mm": float(step.mill_d50_mm)})
+        name = f"{SERIES_FOLDER}/rev_{k:03d}.vtp"
+        _write(poly, out / name)
+        entries.append(f'    <DataSet timestep="{float(step.time_s)!r}" part="0" file={quoteattr(name)}/>')
+    pvd = out / "d50_field.pvd"
+    pvd.write_text('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n  <Collection>\n'
+                   + "\n".join(entries) + "\n  </Collection>\n</VTKFile>\n")
+    return pvd
 
 
 def write_animation(result: MillResult, out: Path) -> Path:
@@ -287,6 +362,11 @@ def engineering_row(info: dict, run: str) -> dict:
             "steady": cont.get("steady"), "mass_balance_error_t": cont.get("mass_balance_error_t")}
 
 
+def engineering_table(info: dict, run: str) -> pd.DataFrame:
+    """The one row of engineering.csv, from a run's summary (`summary`)."""
+    return pd.DataFrame([engineering_row(info, run)], columns=ENGINEERING_COLUMNS)
+
+
 def write_engineering(result: MillResult, info: dict, out: Path, run: str) -> tuple[Path, Path, Path]:
     """sieves.csv (% passing / retained of feed, hold-up, product on the √2 series, mm),
     engineering.csv (one row) and passing.png (% passing, log size axis, P80 marked)."""
@@ -296,7 +376,7 @@ def write_engineering(result: MillResult, info: dict, out: Path, run: str) -> tu
     sieve_csv = out / "sieves.csv"
     table.to_csv(sieve_csv, index=False, float_format="%.6g")
     row_csv = out / "engineering.csv"
-    pd.DataFrame([engineering_row(info, run)], columns=ENGINEERING_COLUMNS).to_csv(row_csv, index=False, float_format="%.6g")
+    engineering_table(info, run).to_csv(row_csv, index=False, float_format="%.6g")
     e = info["engineering"]
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
     for (name, (sizes, weights)), colour in zip(flows.items(), ("C0", "C1", "k")):
@@ -323,10 +403,26 @@ def write_engineering(result: MillResult, info: dict, out: Path, run: str) -> tu
     return sieve_csv, row_csv, png
 
 
+def holdup_dataset(result: MillResult):
+    """xarray Dataset of a continuous run's hold-up at every revolution (holdup_history.csv
+    unrounded): passing_pct over (revolution, sieve_mm) and holdup_mean_age_s over revolution."""
+    import xarray as xr
+
+    op = result.operation
+    return xr.Dataset(
+        {"passing_pct": (("revolution", "sieve_mm"), 100 * op.holdup_passing,
+                         {"units": "%", "long_name": "hold-up passing the sieve"}),
+         "holdup_mean_age_s": ("revolution", op.holdup_age_steps * op.dt,
+                               {"units": "s", "long_name": "mean age of the hold-up"})},
+        coords={"revolution": ("revolution", op.check_steps / result.steps_per_revolution, {"units": "1"}),
+                "sieve_mm": ("sieve_mm", op.sieves_mm, {"units": "mm", "long_name": "sieve aperture, √2 series"})})
+
+
 def write_continuous(result: MillResult, out: Path) -> tuple[Path, Path, Path]:
     """rtd.csv (age at discharge, s, and size of every cell discharged in the window; with
     pebble ports a `stream` column, product or pebble), holdup_history.csv (% passing and mean
-    age of the hold-up at every revolution) and continuous.png (with the steady criterion)."""
+    age of the hold-up at every revolution; the same as holdup.nc) and continuous.png (with the steady
+    criterion)."""
     op = result.operation
     rec = op.record(result.n_steps, result.state.sizes.size)
     ages = op.ages()
@@ -336,9 +432,11 @@ def write_continuous(result: MillResult, out: Path) -> tuple[Path, Path, Path]:
     if result.config.pebble_port_mm is not None:
         rtd["stream"] = np.where(sizes < result.config.grate_size_mm * 1e-3, "product", "pebble")
     rtd.to_csv(rtd_csv, index=False, float_format="%.6g")
-    history = pd.DataFrame(100 * op.holdup_passing, columns=[f"passing_{s:.4g}_mm" for s in op.sieves_mm])
-    history.insert(0, "revolution", op.check_steps / result.steps_per_revolution)
-    history.insert(1, "holdup_mean_age_s", op.holdup_age_steps * op.dt)
+    holdup = holdup_dataset(result)
+    holdup.to_netcdf(out / "holdup.nc", engine="scipy")
+    history = pd.DataFrame(holdup.passing_pct.values, columns=[f"passing_{s:.4g}_mm" for s in holdup.sieve_mm.values])
+    history.insert(0, "revolution", holdup.revolution.values)
+    history.insert(1, "holdup_mean_age_s", holdup.holdup_mean_age_s.values)
     history_csv = out / "holdup_history.csv"
     history.to_csv(history_csv, index=False, float_format="%.6g")
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
@@ -378,6 +476,8 @@ def write_outputs(result: MillResult, out: Path, wall_s: float | None = None, an
     out.mkdir(parents=True, exist_ok=True)
     write_psd(result, out)
     write_d50_field(result, out)
+    write_d50_netcdf(result, out)
+    write_d50_series(result, out)
     write_tracers(result, out)
     write_history(result, out)
     write_segregation_map(result, out)

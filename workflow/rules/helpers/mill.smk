@@ -22,8 +22,8 @@ for _name, _spec in MILL_RUN_SPECS.items():
 
 MILL_OUTPUTS = ["summary.json", "psd.csv", "psd_cdf.png", "d50_field.vtp", "d50_field.png", "tracers.csv",
                 "tracers.png", "segregation_map.png", "history.csv", "d50.gif", "run.json", PARAMS_NAME, "sieves.csv",
-                "engineering.csv", "passing.png"]
-CONTINUOUS_OUTPUTS = ["rtd.csv", "holdup_history.csv", "continuous.png"]
+                "engineering.csv", "passing.png", "d50_field.nc", "d50_field.pvd"]
+CONTINUOUS_OUTPUTS = ["rtd.csv", "holdup_history.csv", "holdup.nc", "continuous.png"]
 # what `snakemake --report` shows of each run: figures, the tables and the run's parameters
 MILL_REPORTED = {"psd_cdf.png", "d50_field.png", "tracers.png", "segregation_map.png", "d50.gif", "psd.csv",
                  "summary.json", "run.json", "sieves.csv", "engineering.csv", "passing.png", "continuous.png",
