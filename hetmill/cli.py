@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 
 def _validate(args) -> int:
@@ -48,33 +49,23 @@ def _validation_summary(args) -> int:
 
 
 def _mill(args) -> int:
-    import time
-    from pathlib import Path
-
-    from hetmill.kinematics.pipeline import KinematicsResult
-    from hetmill.scenes.mill.output import write_outputs
-    from hetmill.common.provenance import write_run_json
-    from hetmill.scenes.mill.params import load_run_config, read_run_params
-    from hetmill.model.solver import run_mill
+    from hetmill.api import MillConfig, run_mill
+    from hetmill.scenes.mill.params import read_run_params, run_kinematics_file
 
     if (args.config is None) == (args.params is None):
         raise ValueError("give either a config file or --params (not both)")
     if args.params is not None:
         config, kinematics_path = read_run_params(args.params), None
     else:
-        config, kinematics_path = load_run_config(args.config, args.run_name)
+        config = MillConfig.from_yaml(args.config, args.run_name)
+        kinematics_path = run_kinematics_file(args.config, args.run_name)
     kinematics_path = args.kinematics or kinematics_path
     if kinematics_path is None:
         raise ValueError(f"{args.config or args.params}: no kinematics file (give `kinematics:` or --kinematics)")
     out = Path(args.out)
-    kin = KinematicsResult.load(kinematics_path)
-    began = time.perf_counter()
-    result = run_mill(kin, config, checkpoint=out / "checkpoint.npz", progress=not args.quiet)
+    run = run_mill(kinematics_path, config, checkpoint=out / "checkpoint.npz", progress=not args.quiet)
     power_kw = mill_power_kw(args.dem_summary) if args.dem_summary else None
-    info = write_outputs(result, out, time.perf_counter() - began, animation=not args.no_animation,
-                         power_kw=power_kw, run=args.run_name or out.name)
-    write_run_json(out, {"mill": config.__dict__ | {"output_revolutions": list(config.output_revolutions)},
-                         "kinematics": str(kinematics_path)})
+    info = run.write(out, run=args.run_name or out.name, power_kw=power_kw, animation=not args.no_animation)
     print(f"revolutions={info['revolutions']:.3g} steps={info['n_steps']} wall_s={info['wall_s_loop']:.1f} "
           f"substeps_max={info['substeps_max']} cell_substeps_per_s={info['cell_substeps_per_s']:.3g} "
           f"outer_d50_mm={info['outer_quarter_d50_mm']:.2f} inner_d50_mm={info['inner_quarter_d50_mm']:.2f}")
@@ -87,7 +78,6 @@ def _mill(args) -> int:
 def mill_power_kw(path) -> float | None:
     """The mill's net power (kW) from a DEM run's dem_summary.json (needs the mill's length_m)."""
     import json
-    from pathlib import Path
 
     path = Path(path)
     if not path.is_file():
@@ -125,14 +115,9 @@ def _gallery(args) -> int:
 
 
 def _lab_drum(args) -> int:
-    from pathlib import Path
-
-    from hetmill.kinematics.pipeline import KinematicsResult
-    from hetmill.scenes.lab_drum.output import write_run
     from dataclasses import replace
 
-    from hetmill.common.provenance import write_run_json
-    from hetmill.scenes.lab_drum.run import run_lab_drum
+    from hetmill.api import run_lab_drum
     from hetmill.scenes.lab_drum.params import load_scene_config, read_lab_drum_params
 
     overrides = {k: v for k, v in dict(M=args.M, seed=args.seed, mixing_l=args.mixing_l, c0_per_s=args.c0,
@@ -146,10 +131,7 @@ def _lab_drum(args) -> int:
         if args.scene is None:
             raise ValueError(f"{args.config}: choose the scene with --scene")
         config, _ = load_scene_config(args.config, args.scene, **overrides)
-    kin = KinematicsResult.load(args.kinematics)
-    result = run_lab_drum(kin, config, progress=not args.quiet)
-    info = write_run(result, kin, Path(args.out), args.kinematics)
-    write_run_json(args.out, {"lab_drum": info["config"], "kinematics": str(args.kinematics)})
+    info = run_lab_drum(args.kinematics, config, progress=not args.quiet).write(args.out)
     name = "lacey_index" if config.scene == "mixing" else "segregation_index"
     print(f"steps={info['steps']} swap_passes={info['swap_passes']} wall_s={info['wall_s']:.1f} "
           f"{name}_final={info[name + '_final']:.4f}")
@@ -170,9 +152,8 @@ def _lab_summary(args) -> int:
 
 def _lab_sweep(args) -> int:
     import json
-    from pathlib import Path
 
-    from hetmill.kinematics.pipeline import KinematicsResult
+    from hetmill.api import load_kinematics
     from hetmill.scenes.lab_drum.output import sweep_summary
 
     groups = {}
@@ -180,7 +161,7 @@ def _lab_sweep(args) -> int:
         config = json.loads((Path(folder) / "summary.json").read_text())["config"]
         value = config["mixing_l"] if config["scene"] == "mixing" else config["c0_per_s"]
         groups.setdefault(value, []).append(folder)
-    table = sweep_summary(groups, KinematicsResult.load(args.kinematics), args.table, args.index_plot,
+    table = sweep_summary(groups, load_kinematics(args.kinematics), args.table, args.index_plot,
                           args.states_plot, args.title)
     print(table.to_string(index=False))
     return 0
@@ -188,13 +169,11 @@ def _lab_sweep(args) -> int:
 
 def _calibrate(args) -> int:
     import json
-    from pathlib import Path
-
-    from hetmill.kinematics.pipeline import KinematicsResult
-    from hetmill.scenes.lab_drum.run import calibrate
     from dataclasses import replace
 
+    from hetmill.api import load_kinematics
     from hetmill.common.provenance import read_params
+    from hetmill.scenes.lab_drum.run import calibrate
     from hetmill.scenes.lab_drum.params import load_scene_config, read_lab_drum_params
 
     if (args.config is None) == (args.params is None):
@@ -213,7 +192,7 @@ def _calibrate(args) -> int:
                 **{k: v for k, v in (("target", args.target), ("bracket", args.bracket)) if v is not None}}
     if "target" not in settings or "bracket" not in settings:
         raise ValueError(f"lab_scenes.{args.scene}.calibration needs a target and a bracket (or --target, --bracket)")
-    kin = KinematicsResult.load(args.kinematics)
+    kin = load_kinematics(args.kinematics)
     report = calibrate(kin, base, float(settings["target"]), tuple(float(b) for b in settings["bracket"]),
                        float(settings.get("fraction", 0.9)), float(settings.get("rel_tol", 0.05)),
                        int(settings.get("max_evaluations", 12)), progress=not args.quiet)

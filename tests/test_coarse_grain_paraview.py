@@ -1,4 +1,5 @@
-"""ParaView itself opens fields.vti and a mill's d50_field.vtp (Debian `paraview` +
+"""ParaView itself opens fields.vti, a mill's d50_field.vtp and its d50_field.pvd time series, and a
+kinematics folder's kinematics.vtm (Debian `paraview` +
 `python3-paraview` give pvbatch, which `make test` installs; skipped where it is not)."""
 from __future__ import annotations
 
@@ -98,3 +99,71 @@ def test_paraview_reads_the_mill_d50_field(mill_kinematics, tmp_path):
     for label, sizes in zip(("0", "1"), result.history.output_sizes):
         d50_mm = row_medians(sizes) * 1e3
         assert report["arrays"][f"d50_mm_rev_{label}"] == pytest.approx([d50_mm.min(), d50_mm.max()], rel=1e-6)
+
+
+SERIES_SCRIPT = """
+import json, sys
+from paraview.simple import GetAnimationScene, OpenDataFile, UpdatePipeline
+from paraview import servermanager
+source = OpenDataFile(sys.argv[1])
+times = list(source.TimestepValues)
+scene = GetAnimationScene()
+scene.UpdateAnimationUsingDataTimeSteps()
+scene.AnimationTime = times[-1]
+UpdatePipeline(time=times[-1], proxy=source)
+data = servermanager.Fetch(source)
+cells, field = data.GetCellData(), data.GetFieldData()
+print(json.dumps({"times": times, "revolution": field.GetArray("revolution").GetValue(0),
+                  "mill_d50_mm": field.GetArray("mill_d50_mm").GetValue(0),
+                  "arrays": {cells.GetArrayName(k): [cells.GetArray(k).GetValue(i) for i in range(data.GetNumberOfCells())]
+                             for k in range(cells.GetNumberOfArrays())}}))
+"""
+
+
+@pytest.mark.skipif(PVBATCH is None, reason="ParaView (pvbatch) is not installed")
+def test_paraview_steps_through_the_mill_d50_series(mill_kinematics, tmp_path):
+    """d50_field.pvd: one time step (s) per output revolution; at the last one the whole
+    mill's d50 is summary.json's and every point's d10, d50, d80 are d50_field.nc's."""
+    import xarray as xr
+
+    import hetmill
+
+    config = hetmill.MillConfig(M=8, revolutions=1, output_revolutions=(0, 0.5, 1), n_tracers=2)
+    hetmill.run_mill(mill_kinematics, config, progress=False).write(tmp_path, animation=False)
+    report = pvbatch_report(SERIES_SCRIPT, tmp_path / "d50_field.pvd", tmp_path)
+    period_s = 2 * np.pi / mill_kinematics.omega
+    assert report["times"] == pytest.approx([0, 0.5 * period_s, period_s])
+    assert report["revolution"] == 1.0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert report["mill_d50_mm"] == pytest.approx(summary["d50_mm"], rel=1e-12)
+    assert report["mill_d50_mm"] == pytest.approx(summary["d50_mm_at_output"]["1"], rel=1e-12)
+    last = xr.open_dataset(tmp_path / "d50_field.nc", engine="scipy").isel(revolution=-1)
+    for name in ("d10_mm", "d50_mm", "d80_mm"):
+        np.testing.assert_allclose(report["arrays"][name], last[name].values, rtol=1e-12)
+
+
+MULTIBLOCK_SCRIPT = """
+import json, sys
+from paraview.simple import OpenDataFile, UpdatePipeline
+from paraview import servermanager
+source = OpenDataFile(sys.argv[1])
+UpdatePipeline(proxy=source)
+data = servermanager.Fetch(source)
+print(json.dumps([[data.GetMetaData(k).Get(data.NAME()), data.GetBlock(k).GetClassName(),
+                   data.GetBlock(k).GetNumberOfCells()] for k in range(data.GetNumberOfBlocks())]))
+"""
+
+
+@pytest.mark.skipif(PVBATCH is None, reason="ParaView (pvbatch) is not installed")
+def test_paraview_opens_the_kinematics_folder_as_one_data_set(tmp_path):
+    """kinematics.vtm: the fields image, the streamlines and the tessellation in one file."""
+    from hetmill.kinematics import rigid_rotation_fields, run_kinematics
+    from hetmill.kinematics.output import write_outputs
+
+    fields = rigid_rotation_fields(radius=0.5, omega=1.0, cells=40, rho_b=1500.0)
+    kin = run_kinematics(fields, n_streamlines=3, steps_per_revolution=20)
+    write_outputs(kin, fields, tmp_path)
+    blocks = pvbatch_report(MULTIBLOCK_SCRIPT, tmp_path / "kinematics.vtm", tmp_path)
+    assert blocks == [["fields", "vtkImageData", (len(fields.x) - 1) * (len(fields.y) - 1)],
+                      ["streamlines", "vtkPolyData", kin.n_streamlines],
+                      ["tessellation", "vtkPolyData", kin.point_xy.shape[0]]]

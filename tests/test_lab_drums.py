@@ -237,3 +237,20 @@ def test_a_second_configfile_reaches_the_lab_drum_run(tmp_path):
     assert params["sample_bins"] == yaml.safe_load((REPO / "config" / "config.yaml").read_text())["lab_scenes"]["sample_bins"]
     ran = json.loads((run / "run.json").read_text())["lab_drum"]
     assert ran["mixing_l"] == 7.5 and ran["revolutions"] == 0.1
+
+
+def test_the_api_runs_a_drum_and_its_index_is_index_csv(tmp_path, mixing_kin):
+    import pandas as pd
+
+    import hetmill
+
+    config = hetmill.LabDrumConfig(scene="mixing", M=2, revolutions=0.25, output_revolutions=(0.25,), swap_passes=2,
+                                   **FAST)
+    run = hetmill.run_lab_drum(mixing_kin, config, progress=False)
+    info = run.write(tmp_path)
+    index = run.index()
+    assert list(index.columns) == ["revolution", "lacey_index"]
+    pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "index.csv"), index, rtol=1e-12)
+    assert info["lacey_index_final"] == index["lacey_index"].iloc[-1]
+    assert json.loads((tmp_path / "run.json").read_text())["lab_drum"]["M"] == 2
+

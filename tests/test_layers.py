@@ -24,9 +24,9 @@ LAYERS = [
     ("interfaces", ()),
 ]
 # The interfaces are modules, not a folder: each package's command line, and hetmill's
-# top-level package (the public Python API).
-INTERFACES = ("hetmill", "hetmill.cli", "hetmill.__main__", "liggghts_inputs.__main__", "coarse_grain.__main__",
-              "coarse_grain.cli", "hetmill.kinematics.__main__")
+# top-level package with the public Python API it exports (hetmill.api).
+INTERFACES = ("hetmill", "hetmill.api", "hetmill.cli", "hetmill.__main__", "liggghts_inputs.__main__",
+              "coarse_grain.__main__", "coarse_grain.cli", "hetmill.kinematics.__main__")
 
 
 def layer_of(module: str) -> int:

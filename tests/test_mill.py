@@ -11,8 +11,7 @@ from hetmill.cli import main
 from hetmill.common.graph import CellGraph
 from hetmill.model.mechanisms.swaps import PairScheme, SwapInputs
 from hetmill.model.screening import cdf, d50, pass_probability
-from hetmill.scenes.mill.params import load_run_config
-from hetmill.model.config import MillConfig
+from hetmill.model.config import MillConfig, resolve_run
 from hetmill.model.solver import MillSolver, run_mill
 from hetmill.model.state import MillState
 
@@ -150,7 +149,7 @@ def test_cli_runs_a_config_and_prints_the_d50s(mill_kinematics, tmp_path, capsys
     config = {"mill_solver": {"M": 8, "revolutions": 1.0, "output_revolutions": [0, 0.5, 1], "n_tracers": 3},
               "runs": {"quick": {"source": "test", "seed": 2}, "other": {"mixing": False}}}
     (tmp_path / "config.yaml").write_text(yaml.safe_dump(config))
-    assert load_run_config(tmp_path / "config.yaml", "quick")[0].seed == 2
+    assert MillConfig.from_yaml(tmp_path / "config.yaml", "quick").seed == 2
     out = tmp_path / "out"
     assert main(["mill", str(tmp_path / "config.yaml"), "--run", "quick", "--kinematics", str(kin_file),
                  "--out", str(out), "--quiet"]) == 0
@@ -194,8 +193,6 @@ def test_snakemake_checks_the_runs_when_the_dag_is_built(tmp_path):
 def test_cli_params_file_is_the_resolved_run_of_a_config(mill_kinematics, tmp_path, capsys):
     """What workflow/rules/mill.smk writes (params.json, read with --params) runs the same as the config file."""
     import json
-
-    from hetmill.scenes.mill.params import resolve_run
 
     kin_file = mill_kinematics.save(tmp_path / "kinematics.npz")
     config = {"mill_solver": {"M": 6, "revolutions": 0.5, "output_revolutions": [0, 0.5], "n_tracers": 2},

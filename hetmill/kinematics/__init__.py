@@ -3,6 +3,7 @@ material points -> Voronoi graph (docs/kinematics.md, SPEC section 2). Its input
 coarse_grain.Fields (a DEM's fields.npz, or the analytic drum field of drum.py)."""
 from .drum import DrumParameters, rigid_rotation_fields, rolling_drum_fields
 from .pipeline import KinematicsResult, run_kinematics
+from .synthetic import synthetic_mill_kinematics
 
 __all__ = ["DrumParameters", "KinematicsResult", "rigid_rotation_fields",
-           "rolling_drum_fields", "run_kinematics"]
+           "rolling_drum_fields", "run_kinematics", "synthetic_mill_kinematics"]

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
 
 import numpy as np
 
@@ -138,3 +139,70 @@ class MillConfig:
 
     def hash(self) -> str:
         return params_hash(asdict(self))
+
+    @classmethod
+    def from_yaml(cls, path: str | Path, run: str | None = None) -> "MillConfig":
+        """One run of a YAML config file, read strictly (`hetmill.common.strict_yaml`).
+
+        Parameters
+        ----------
+        path : str or Path
+            The pipeline config (`mill_solver:` defaults and `runs:`), or a flat file of
+            MillConfig keys (one run).
+        run : str, optional
+            Name under `runs:`; needed when the file has more than one run.
+
+        Returns
+        -------
+        MillConfig
+            `mill_solver` updated by `runs.<run>` (see `resolve_run`), checked.
+
+        Raises
+        ------
+        ValueError
+            A key or value the model refuses, or no such run; the message names the file.
+        """
+        from hetmill.common import strict_yaml
+
+        values, _ = resolve_run(strict_yaml.load(path), run)
+        try:
+            return cls.from_dict(values)
+        except (TypeError, ValueError) as error:
+            raise ValueError(f"{path}: {error}") from None
+
+
+# keys of a pipeline run that are not MillConfig fields: used by workflow/rules/mill.smk only
+WORKFLOW_RUN_KEYS = ("source", "target", "group", "seeds")
+
+
+def resolve_run(config: dict, run: str | None) -> tuple[dict, str | None]:
+    """MillConfig keys of one run and the run's `kinematics:` file (None: not given).
+
+    Parameters
+    ----------
+    config : dict
+        A pipeline config (`mill_solver:` defaults updated by `runs.<run>`; a run's
+        `source` names the DEM mill, `target` the Snakemake target) or, without `runs:`,
+        the keys of one flat run.
+    run : str or None
+        Name under `runs:`; None when there is exactly one.
+
+    Returns
+    -------
+    tuple of (dict, str or None)
+        The keys for `MillConfig.from_dict` and the `kinematics` value.
+    """
+    if "runs" not in config:
+        values = dict(config)
+        return values, values.pop("kinematics", None)
+    runs = config["runs"] or {}
+    if run is None:
+        if len(runs) != 1:
+            raise ValueError(f"the config has runs {sorted(runs)}: choose one with --run")
+        run = next(iter(runs))
+    if run not in runs:
+        raise ValueError(f"no run {run!r} under runs: (have {sorted(runs)})")
+    values = {**(config.get("mill_solver") or {}), **runs[run]}
+    for workflow_key in WORKFLOW_RUN_KEYS:
+        values.pop(workflow_key, None)
+    return values, values.pop("kinematics", None)

@@ -118,8 +118,7 @@ def _check_scenes(values):
     longer than the largest rock, ...) and each run resolved into a MillConfig (output
     revolutions within the run, operating point, ...), named by file and line."""
     from liggghts_inputs.parameters import MillParameters
-    from hetmill.scenes.mill.params import resolve_run
-    from hetmill.model.config import MillConfig
+    from hetmill.model.config import MillConfig, resolve_run
 
     for name, section in (values.get("mills") or {}).items():
         try:
@@ -210,8 +209,9 @@ def drop_benchmark_if_cached(rule_name):
 # liggghts_inputs.prepare.dem_params and coarse_grain.cli.fields_params.
 STAGE_CODE = {
     "kinematics": code_version("hetmill.kinematics.__main__"),
-    "mill": code_version("hetmill.scenes.mill.params", "hetmill.model.solver", "hetmill.scenes.mill.output"),
-    "lab_drum": code_version("hetmill.scenes.lab_drum.params", "hetmill.scenes.lab_drum.run", "hetmill.scenes.lab_drum.output"),
+    "mill": code_version("hetmill.api", "hetmill.scenes.mill.params", "hetmill.model.solver", "hetmill.scenes.mill.output"),
+    "lab_drum": code_version("hetmill.api", "hetmill.scenes.lab_drum.params", "hetmill.scenes.lab_drum.run",
+                             "hetmill.scenes.lab_drum.output"),
     "validation": code_version("hetmill.scenes.validation.run", "hetmill.scenes.plots"),
 }
 

@@ -54,16 +54,22 @@ def states_figure(kin, scene, panel_titles, states, title, png, sizes_mm=(1.0, 2
     return png
 
 
+def index_table(result: LabDrumResult) -> pd.DataFrame:
+    """The run's index against revolutions (index.csv): lacey_index (mixing) or
+    segregation_index with the core's and the outer half's small-grain fractions."""
+    table = {"revolution": result.revolution, INDEX_NAME[result.config.scene]: result.index}
+    if result.config.scene == "segregation":
+        table["core_small_fraction"] = result.core_small_fraction
+        table["outer_small_fraction"] = result.outer_small_fraction
+    return pd.DataFrame(table)
+
+
 def write_run(result: LabDrumResult, kin: KinematicsResult, out: Path, kinematics_path: str = "") -> dict:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     c = result.config
     name = INDEX_NAME[c.scene]
-    table = {"revolution": result.revolution, name: result.index}
-    if c.scene == "segregation":
-        table["core_small_fraction"] = result.core_small_fraction
-        table["outer_small_fraction"] = result.outer_small_fraction
-    pd.DataFrame(table).to_csv(out / "index.csv", index=False)
+    index_table(result).to_csv(out / "index.csv", index=False)
     np.savez_compressed(out / "states.npz", revolutions=result.state_revolutions, states=result.states,
                         point_xy=kin.point_xy)
     poly = _polydata(kin.cell_xy, kin.cell_start, "polys", closed=False)

@@ -1,7 +1,6 @@
 # Definitions used by the rules of ../mill.smk (config sections, paths, hashes,
 # command-line options), apart from the rules as `snakemake --lint` asks.
-from hetmill.scenes.mill.params import resolve_run
-from hetmill.model.config import MillConfig
+from hetmill.model.config import MillConfig, resolve_run
 
 # `runs:` as written; a run with `seeds: [...]` is an ensemble of one member run per seed,
 # <run>_seed<s>. MILL_RUNS holds the single runs (members expanded) that the mill rules make.
