@@ -14,6 +14,22 @@ LAB = config.get("lab_scenes", {})
 LAB_DIR = f"{RESULTS}/lab_drums"
 LAB_PARAMETER = {"mixing": ("l", "mixing_l"), "segregation": ("c0", "c0_per_s")}
 LAB_RUN_OUTPUTS = ["index.csv", "states.npz", "states.vtp", "states.png", "summary.json", "run.json", PARAMS_NAME]
+# what `snakemake --report` shows of each run (workflow/report/lab_<file>.rst)
+LAB_REPORTED = {"index.csv", "states.png", "summary.json"}
+
+
+def lab_output(name):
+    path = f"{LAB_DIR}/{{run}}-{{lhash}}/{name}"
+    if name not in LAB_REPORTED:
+        return path
+    return report(path, caption=f"../report/lab_{name.replace('.', '_')}.rst", category="Lab drum runs",
+                  subcategory="{run}", labels={"run": "{run}", "file": name})
+
+
+def lab_report(path, caption, category, subcategory, file):
+    """A collected lab-drum output (summary, sweep, calibration) as it appears in the report."""
+    return report(path, caption=f"../report/{caption}", category=category, subcategory=subcategory,
+                  labels={"name": subcategory, "file": file})
 
 
 def _lab_section(scene):
@@ -102,7 +118,7 @@ rule lab_drum_run:
     input:
         kinematics=lambda wildcards: lab_kinematics(LAB_RUNS[wildcards.run][0]),
     output:
-        expand(f"{LAB_DIR}/{{{{run}}}}-{{{{lhash}}}}/{{name}}", name=LAB_RUN_OUTPUTS),
+        [lab_output(name) for name in LAB_RUN_OUTPUTS],
     wildcard_constraints:
         run="|".join(map(re.escape, LAB_RUNS)) or "no_lab_run",
         lhash=r"[0-9a-f]{8}",
@@ -127,8 +143,8 @@ rule lab_drum_summary:
     input:
         lambda wildcards: [f"{f}/index.csv" for f in LAB_GROUPS[wildcards.group]],
     output:
-        table=f"{LAB_DIR}/summary/{{group}}.csv",
-        plot=f"{LAB_DIR}/summary/{{group}}.png",
+        table=lab_report(f"{LAB_DIR}/summary/{{group}}.csv", "lab_summary.rst", "Lab drum summaries", "{group}", "table"),
+        plot=lab_report(f"{LAB_DIR}/summary/{{group}}.png", "lab_summary.rst", "Lab drum summaries", "{group}", "figure"),
     wildcard_constraints:
         group="|".join(map(re.escape, LAB_GROUPS)) or "no_lab_group",
     params:
@@ -151,9 +167,11 @@ rule lab_drum_sweep:
         runs=lambda wildcards: [f"{f}/summary.json" for f in LAB_SWEEPS[wildcards.scene]],
         kinematics=lambda wildcards: lab_kinematics(wildcards.scene),
     output:
-        table=f"{LAB_DIR}/sweep/{{scene}}.csv",
-        index_plot=f"{LAB_DIR}/sweep/{{scene}}_index.png",
-        states_plot=f"{LAB_DIR}/sweep/{{scene}}_states.png",
+        table=lab_report(f"{LAB_DIR}/sweep/{{scene}}.csv", "lab_sweep.rst", "Lab drum sweeps", "{scene}", "table"),
+        index_plot=lab_report(f"{LAB_DIR}/sweep/{{scene}}_index.png", "lab_sweep.rst", "Lab drum sweeps", "{scene}",
+                              "index"),
+        states_plot=lab_report(f"{LAB_DIR}/sweep/{{scene}}_states.png", "lab_sweep.rst", "Lab drum sweeps", "{scene}",
+                               "states"),
     wildcard_constraints:
         scene="mixing|segregation",
     params:
@@ -177,7 +195,8 @@ rule lab_drum_calibration:
     input:
         kinematics=lambda wildcards: lab_kinematics(wildcards.scene),
     output:
-        report=f"{LAB_DIR}/calibration/{{scene}}.json",
+        report=lab_report(f"{LAB_DIR}/calibration/{{scene}}.json", "lab_calibration.rst", "Lab drum calibrations",
+                          "{scene}", "report"),
         params_file=f"{LAB_DIR}/calibration/{{scene}}.{PARAMS_NAME}",
     wildcard_constraints:
         scene="mixing|segregation",
