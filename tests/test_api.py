@@ -49,9 +49,10 @@ def test_the_tables_in_memory_are_the_files_written(batch_run):
     run, info, out = batch_run
     assert run.config.seed == 4 and run.kinematics_path.endswith("kinematics.npz")
     pd.testing.assert_frame_equal(pd.read_csv(out / "psd.csv"), run.psd(), rtol=1e-12)
-    # the file has the %.6g numbers of the table, and an empty field for a value of None
-    pd.testing.assert_frame_equal(pd.read_csv(out / "engineering.csv"), run.engineering(run="out").fillna(np.nan),
-                                  rtol=1e-5, check_dtype=False)
+    # the file has the %.6g numbers of the table, and an empty field (NaN) for a value of None
+    engineering = run.engineering(run="out")
+    engineering = engineering.astype({name: float for name in engineering if engineering[name].isna().all()})
+    pd.testing.assert_frame_equal(pd.read_csv(out / "engineering.csv"), engineering, rtol=1e-5, check_dtype=False)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["d50_mm"] == info["d50_mm"] == run.summary()["d50_mm"]
     assert json.loads((out / "run.json").read_text())["mill"]["seed"] == 4
