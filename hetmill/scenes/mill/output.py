@@ -1,5 +1,6 @@
 """Files of a mill run: PSD table and CDF plot (Fig. 13), d50 field VTK + PNG
-(Fig. 14), tracer trajectories (Fig. 12), d50 animation, the segregation
+(Fig. 14), per-point d10/d50/d80 as NetCDF and as a ParaView time series (.pvd),
+tracer trajectories (Fig. 12), d50 animation, the segregation
 velocity map, the grate product (Fig. 17), summary.json, and the engineering
 outputs (docs/engineering.md): √2 sieve table of feed, hold-up and product,
 % passing plot with P80, one-row engineering table, and in continuous operation
