@@ -1,4 +1,4 @@
-"""What the new benchmarks share: the AG-mill inputs, the machine load, median timing."""
+"""What the studies and timing suites share: where results go, the AG-mill inputs, the machine load."""
 from __future__ import annotations
 
 import os
@@ -9,7 +9,8 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
-RESULTS = REPO / "results"
+RESULTS = REPO / "results"  # the pipeline's outputs (Snakemake), which the benchmarks read
+OUT = HERE / "results"  # the one folder every study writes its tables and plots into
 
 
 def ag_file(kind: str, name: str, given: str | None = None) -> Path:
@@ -51,8 +52,7 @@ def median(values) -> float:
 def load_kinematics(path):
     """A KinematicsResult from the arrays of a kinematics.npz, with or without the format
     record of newer versions (the cached AG-mill file has none), by whichever hetmill is
-    imported: the benchmarks that run another revision's code use it in both trees.
-    Its source is also run inside other trees (inspect.getsource): it imports what it needs."""
+    imported."""
     import dataclasses
 
     import numpy as np
@@ -63,3 +63,14 @@ def load_kinematics(path):
         values = {k: float(data[k]) if data[k].shape == () else data[k] for k in names}
         fields = {k[6:]: data[k] for k in data.files if k.startswith("field_")}
     return KinematicsResult(**values, point_fields=fields, report={})
+
+
+def pyplot():
+    """matplotlib.pyplot on the Agg backend, imported when a plot is drawn: the studies run
+    headless, and importing it at module level would need the backend chosen between imports."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt

@@ -7,10 +7,10 @@ the hold-up still from the initial charge, above the grate, and unbreakable (its
 strength at or above the load of an impact with χ = 1 at the mill's largest v', so it can
 break at no point of the mill: the quenched laws only), in all and above the grate.
 
-  python -m benchmarks continuous_ages [--kinematics K] [--out CSV] [CASE_JSON ...]
+    python -m benchmarks.studies continuous_ages [--kinematics K] [--out CSV] [CASE_JSON ...]
 
 Without cases: the default law without and with pebble ports (100, 150, 250 mm), the damage
-law, and a size-blind grate (10⁶ mm).
+law, and a size-blind grate (10⁶ mm). Writes benchmarks/results/continuous_ages.csv.
 """
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ import time
 import numpy as np
 import pandas as pd
 
-from benchmarks.common import HERE, KINEMATICS_HELP, ag_kinematics, load_kinematics
+from benchmarks.common import OUT, KINEMATICS_HELP, ag_kinematics, load_kinematics
 from hetmill.model.mechanisms.crushing.kernel import DAMAGE, IMPACT_FACTOR, STRENGTH
 from hetmill.model.config import MillConfig
 from hetmill.model.solver import AGE_ROW, run_mill
@@ -85,12 +85,12 @@ def row(case: dict, kin) -> dict:
     return out
 
 
-def main() -> None:
+def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("cases", nargs="*", help="MillConfig overrides as JSON, one run each")
     parser.add_argument("--kinematics", help=KINEMATICS_HELP)
-    parser.add_argument("--out", default=str(HERE / "continuous_ages.csv"))
-    args = parser.parse_args()
+    parser.add_argument("--out", default=str(OUT / "continuous_ages.csv"))
+    args = parser.parse_args(argv)
     kin = load_kinematics(ag_kinematics(args.kinematics))
     rows = []
     for case in [json.loads(c) for c in args.cases] or CASES:

@@ -1,6 +1,6 @@
 """AG mill: run time against error over M, steps per revolution and streamlines.
 
-    python -m benchmarks mill_pareto [--revolutions 2] [--fields FIELDS.npz] [--kinematics KIN.npz]
+    python -m benchmarks.studies mill_pareto [--revolutions 2] [--fields FIELDS.npz] [--kinematics KIN.npz]
 
 All three mechanisms, pair scheme, seed 1, REDUCED to `--revolutions` (2) revolutions
 (crushing stalls after the first; the full 13 are in mill_timing / mill_study). Three
@@ -13,7 +13,7 @@ fields.npz through hetmill.kinematics.run_kinematics (the kinematics stage's own
 function). Errors: |d50 − d50_ref|/d50_ref and the largest CDF difference of the
 whole-mill PSD (Kolmogorov distance) after the last revolution. Times: CPU s of all
 threads and wall s of the loop, Numba's default thread count; the load average beside.
-Writes benchmarks/mill_pareto.csv and benchmarks/mill_pareto.png; mill_scaling fits
+Writes benchmarks/results/mill_pareto.csv and mill_pareto.png; the study mill_scaling fits
 the growth of the time with M and with the number of points from the same table.
 """
 from __future__ import annotations
@@ -21,23 +21,19 @@ from __future__ import annotations
 import argparse
 import json
 
-import matplotlib
+import numba
+import numpy as np
+import pandas as pd
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numba  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
+from benchmarks.common import OUT, ag_file, cpu_and_wall, load_average, pyplot
+from hetmill.common.fields import load_fields
+from hetmill.kinematics import KinematicsResult, run_kinematics
+from hetmill.scenes.mill.output import SIZE_GRID_M
+from hetmill.model.screening import cdf, d50
+from hetmill.model.config import MillConfig
+from hetmill.model.solver import run_mill
 
-from benchmarks.common import HERE, ag_file, cpu_and_wall, load_average  # noqa: E402
-from hetmill.common.fields import load_fields  # noqa: E402
-from hetmill.kinematics import KinematicsResult, run_kinematics  # noqa: E402
-from hetmill.scenes.mill.output import SIZE_GRID_M  # noqa: E402
-from hetmill.model.screening import cdf, d50  # noqa: E402
-from hetmill.model.config import MillConfig  # noqa: E402
-from hetmill.model.solver import run_mill  # noqa: E402
-
-TABLE = HERE / "mill_pareto.csv"
+TABLE = OUT / "mill_pareto.csv"
 SERIES = {  # name: (values, reference, (M, n_streamlines, steps_per_revolution) of a value)
     "M": ([10, 30, 100, 300, 1000], 1000, lambda v: (v, 20, 200)),
     "steps_per_revolution": ([100, 200, 400, 800], 800, lambda v: (100, 20, v)),
@@ -45,12 +41,12 @@ SERIES = {  # name: (values, reference, (M, n_streamlines, steps_per_revolution)
 }
 
 
-def main():
-    parser = argparse.ArgumentParser()
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--revolutions", type=float, default=2.0)
     parser.add_argument("--fields")
     parser.add_argument("--kinematics", help="the default (20 streamlines, 200 steps/rev) kinematics.npz")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     fields = load_fields(ag_file("fields", "fields.npz", args.fields))
     kinematics = {(20, 200): KinematicsResult.load(ag_file("kinematics", "kinematics.npz", args.kinematics))}
     run_mill(kinematics[(20, 200)], MillConfig(M=10, revolutions=0.05, output_revolutions=(0,)), progress=False)
@@ -86,6 +82,7 @@ def main():
 
 
 def plot(table: pd.DataFrame):
+    plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
     for ax, error, label in zip(axes, ("d50_relative_error", "psd_max_cdf_difference"),
                                 ("|d50 − d50_ref| / d50_ref", "max |CDF − CDF_ref| (whole-mill PSD)")):
@@ -102,7 +99,7 @@ def plot(table: pd.DataFrame):
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
     fig.suptitle("AG mill, all three mechanisms: run time against error (each series against its finest setting)")
-    fig.savefig(HERE / "mill_pareto.png", dpi=120)
+    fig.savefig(OUT / "mill_pareto.png", dpi=120)
     plt.close(fig)
 
 

@@ -1,11 +1,11 @@
 """The AG-mill studies on the DEM kinematics: mechanism comparison (Fig. 15),
 M comparison (Fig. 16), seed spread, sub-step check and the rounding of N_k.
 
-    /work/main/.venv/bin/python benchmarks/mill_study.py KINEMATICS_NPZ STUDY [STUDY ...]
+    python -m benchmarks.studies mill_study KINEMATICS_NPZ STUDY [STUDY ...]
     STUDY: mechanisms | M | timestep | rounding (rounding also needs FIELDS_NPZ as --fields)
 
-Each study appends rows to benchmarks/mill_study.csv (one row per run, the run's
-summary.json keys) and redraws benchmarks/mill_<study>.png. Timings are single runs on
+Each study appends rows to benchmarks/results/mill_study.csv (one row per run, the run's
+summary.json keys) and redraws benchmarks/results/mill_<study>.png. Timings are single runs on
 a shared 2-core machine; the wall column is the time loop only.
 """
 from __future__ import annotations
@@ -15,22 +15,18 @@ import json
 import time
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+import pandas as pd
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
+from benchmarks.common import OUT, pyplot
+from hetmill.common.fields import load_fields
+from hetmill.kinematics import KinematicsResult, run_kinematics
+from hetmill.scenes.mill.output import SIZE_GRID_M, summary
+from hetmill.model.screening import cdf
+from hetmill.model.config import MillConfig
+from hetmill.model.solver import run_mill
 
-HERE = Path(__file__).resolve().parent
-from hetmill.common.fields import load_fields  # noqa: E402
-from hetmill.kinematics import KinematicsResult, run_kinematics  # noqa: E402
-from hetmill.scenes.mill.output import SIZE_GRID_M, summary  # noqa: E402
-from hetmill.model.screening import cdf  # noqa: E402
-from hetmill.model.config import MillConfig  # noqa: E402
-from hetmill.model.solver import run_mill  # noqa: E402
-
-TABLE = HERE / "mill_study.csv"
+TABLE = OUT / "mill_study.csv"
 MECHANISMS = {"crush": (True, False, False), "crush+mix": (True, False, True),
               "crush+seg": (True, True, False), "all three": (True, True, True)}
 
@@ -57,6 +53,7 @@ def one_run(kin, study, label, **options):
 
 
 def cdf_plot(results: dict, path: Path, title: str, extra: dict | None = None):
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
     for label, result in results.items():
         ax.semilogx(SIZE_GRID_M * 1e3, cdf(result.history.output_sizes[-1], SIZE_GRID_M), label=label)
@@ -82,7 +79,7 @@ def study_mechanisms(kin, seeds=(1, 2, 3)):
             r = one_run(kin, "mechanisms", label, M=100, seed=seed, crushing=c, segregation=s, mixing=m)
             if seed == seeds[0]:
                 results[label] = r
-    cdf_plot(results, HERE / "mill_mechanisms.png", "AG mill after 13 rev, M = 100 (Fig. 15)")
+    cdf_plot(results, OUT / "mill_mechanisms.png", "AG mill after 13 rev, M = 100 (Fig. 15)")
 
 
 def study_M(kin, Ms=(10, 100, 1000), reference_psd=None):
@@ -93,7 +90,7 @@ def study_M(kin, Ms=(10, 100, 1000), reference_psd=None):
     if reference_psd:
         table = pd.read_csv(reference_psd)
         extra[f"{Path(reference_psd).parent.name} (psd.csv)"] = table[[c for c in table if c.startswith("finer_rev_")][-1]]
-    cdf_plot(results, HERE / "mill_M.png", "AG mill, all three mechanisms, 13 rev (Fig. 16)", extra)
+    cdf_plot(results, OUT / "mill_M.png", "AG mill, all three mechanisms, 13 rev (Fig. 16)", extra)
 
 
 def study_timestep(kin):
@@ -111,15 +108,15 @@ def study_rounding(fields_npz, n_streamlines=20, M=100):
             one_run(kin, "rounding", f"{label} {steps}/rev", M=M, crushing=c, segregation=s, mixing=m)
 
 
-def main():
-    parser = argparse.ArgumentParser()
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("kinematics")
     parser.add_argument("studies", nargs="+", choices=["mechanisms", "M", "timestep", "rounding"])
     parser.add_argument("--fields", help="rounding: the fields.npz the kinematics came from")
     parser.add_argument("--M", type=int, nargs="+", default=[10, 100, 1000], help="M study: the M values")
     parser.add_argument("--reference-psd", help="M study: psd.csv of an identical run to draw as well")
     parser.add_argument("--rounding-M", type=int, default=100)
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     kin = KinematicsResult.load(args.kinematics)
     for study in args.studies:
         if study == "rounding":

@@ -1,6 +1,6 @@
 """Per-rule times of one pipeline run, from the files of Snakemake's `benchmark:` directive.
 
-    python benchmarks/pipeline_stages.py [RESULTS_DIR] [--out benchmarks/pipeline_stages.csv]
+    python -m benchmarks.studies pipeline_stages [RESULTS_DIR] [--out CSV]   # benchmarks/results/pipeline_stages.csv
 
 Every rule writes <results>/benchmarks/<stage>/<job>.tsv (columns s, cpu_time, max_rss,
 mean_load, ...). The table has one row per job (rule, job, wall_s, cpu_s, max_rss_mb,
@@ -14,6 +14,8 @@ import argparse
 import csv
 import re
 from pathlib import Path
+
+from benchmarks.common import OUT
 
 # benchmark folder -> rule; the folder holds one file per job
 RULE_OF_FOLDER = {"dem": "dem_run", "fields": "coarse_grain", "mill": "mill_run", "validation": "validation_run",
@@ -79,7 +81,7 @@ def stage_table(results: Path) -> list[dict]:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("results", nargs="?", default="results", help="results_dir of the run")
-    parser.add_argument("--out", default="benchmarks/pipeline_stages.csv")
+    parser.add_argument("--out", default=str(OUT / "pipeline_stages.csv"))
     args = parser.parse_args(argv)
     rows = stage_table(Path(args.results))
     columns = ["rule", "job", "jobs", "wall_s", "cpu_s", "max_rss_mb", "mean_load_pct"]

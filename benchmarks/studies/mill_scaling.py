@@ -1,25 +1,23 @@
 """How the AG mill's run time grows with M and with the number of material points.
 
-    python -m benchmarks mill_scaling      # after `python -m benchmarks mill_pareto`
+    python -m benchmarks.studies mill_scaling      # after the study mill_pareto
 
-Fits t ∝ x^a by least squares in log–log to the runs of benchmarks/mill_pareto.csv (CPU s
+Fits t ∝ x^a by least squares in log–log to the runs of benchmarks/results/mill_pareto.csv (CPU s
 of all threads, the steadier clock on a shared machine):
 - M (20 streamlines, 200 steps/rev): CPU s per revolution against M;
 - points at fixed Δt (streamlines 10/20/40, 200 steps/rev): per revolution against N;
 - points with Δt (steps/rev 100…800 at 20 streamlines: N ∝ steps/rev): per step against N,
   and per revolution against N (one more factor N from the number of steps).
-Writes benchmarks/mill_scaling.csv (exponents) and benchmarks/mill_scaling.png.
+Writes benchmarks/results/mill_scaling.csv (exponents) and mill_scaling.png.
 """
 from __future__ import annotations
 
-import matplotlib
+import numpy as np
+import pandas as pd
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
+import argparse
 
-from benchmarks.common import HERE  # noqa: E402
+from benchmarks.common import OUT, pyplot
 
 FITS = [  # (series, x column, per, label)
     ("M", "M", "revolution", "CPU s / rev against M"),
@@ -29,8 +27,12 @@ FITS = [  # (series, x column, per, label)
 ]
 
 
-def main():
-    table = pd.read_csv(HERE / "mill_pareto.csv")
+def main(argv=None):
+    plt = pyplot()
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--table", default=str(OUT / "mill_pareto.csv"), help="the runs to fit")
+    args = parser.parse_args(argv)
+    table = pd.read_csv(args.table)
     table["cpu_s_per_revolution"] = table["cpu_s"] / table["revolutions"]
     table["cpu_s_per_step"] = table["cpu_s"] / table["n_steps"]
     rows = []
@@ -48,9 +50,9 @@ def main():
         ax.set_title(label, fontsize=9)
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
-    pd.DataFrame(rows).to_csv(HERE / "mill_scaling.csv", index=False, float_format="%.4g")
+    pd.DataFrame(rows).to_csv(OUT / "mill_scaling.csv", index=False, float_format="%.4g")
     print(pd.DataFrame(rows).to_string(index=False))
-    fig.savefig(HERE / "mill_scaling.png", dpi=120)
+    fig.savefig(OUT / "mill_scaling.png", dpi=120)
     plt.close(fig)
 
 

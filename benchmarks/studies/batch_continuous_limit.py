@@ -2,24 +2,34 @@
 (`ag_continuous_600_open`) against the batch run sampled every revolution (`ag_batch_M10_long`),
 averaged over the exponential RTD of the well-mixed section, F(s) = ∫ E(t) F_b(s, t) dt.
 
-  python -m benchmarks.batch_continuous_limit RESULTS/mill/ag_batch_M10_long-<hash> \\
-         RESULTS/mill/ag_continuous_600_open-<hash> benchmarks/batch_continuous_limit.csv
+    python -m benchmarks.studies batch_continuous_limit RESULTS/mill/ag_batch_M10_long-<hash> \\
+        RESULTS/mill/ag_continuous_600_open-<hash> [--out CSV]
+
+Both runs come from `snakemake paper`. Writes benchmarks/results/batch_continuous_limit.csv.
 """
 from __future__ import annotations
 
+import argparse
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+
+from benchmarks.common import OUT
 
 
 def size_at(grid_mm, finer, q):
     return float(np.interp(q, finer, grid_mm))
 
 
-def main(batch_dir, continuous_dir, out_csv):
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("batch_dir", help="results/mill/ag_batch_M10_long-<hash>")
+    parser.add_argument("continuous_dir", help="results/mill/ag_continuous_600_open-<hash>")
+    parser.add_argument("--out", type=Path, default=OUT / "batch_continuous_limit.csv")
+    args = parser.parse_args(argv)
+    batch_dir, continuous_dir, out_csv = args.batch_dir, args.continuous_dir, args.out
     batch = pd.read_csv(Path(batch_dir) / "psd.csv")
     grid = batch["size_mm"].to_numpy()
     revs = np.array([float(c[10:]) for c in batch if c.startswith("finer_rev_")])
@@ -49,4 +59,4 @@ def main(batch_dir, continuous_dir, out_csv):
 
 
 if __name__ == "__main__":
-    main(*sys.argv[1:4])
+    main()

@@ -1,6 +1,6 @@
 """Deterministic limit of the paper scheme's segregation on the validation lattices.
 
-    python benchmarks/validation_mean_field.py      # writes benchmarks/validation_mean_field.csv
+    python -m benchmarks.studies validation_mean_field      # benchmarks/results/validation_mean_field.csv
 
 Integrates the expected count fluxes of the paper scheme (bidisperse, M → ∞:
 large-grain fraction φ_i per point, per-cell rates l/V_i [(1 − s̃/s) g·n]⁺,
@@ -12,14 +12,14 @@ separates the lattice's bias from the stochastic noise: no random numbers.
 """
 from __future__ import annotations
 
-from pathlib import Path
+import argparse
 
 import numpy as np
 import pandas as pd
 
-HERE = Path(__file__).resolve().parent
-from hetmill.scenes.validation.lattices import structured_lattice, voronoi_lattice  # noqa: E402
-from hetmill.scenes.validation.run import HeightProfile, ValidationConfig, exact_fraction  # noqa: E402
+from benchmarks.common import OUT
+from hetmill.scenes.validation.lattices import structured_lattice, voronoi_lattice
+from hetmill.scenes.validation.run import HeightProfile, ValidationConfig, exact_fraction
 
 DT = 0.02  # s; the stochastic runs take 0.75-0.9 s steps
 
@@ -52,7 +52,8 @@ def mean_field_l1(graph, update: str, config: ValidationConfig) -> float:
     return float(np.mean(errors))
 
 
-def main():
+def main(argv=None):
+    argparse.ArgumentParser(description=__doc__.split("\n\n")[0]).parse_args(argv)
     config = ValidationConfig(mechanism="segregation")
     n, h = config.cells_per_side, config.height_m
     lattices = {"structured": structured_lattice(n, n, h, h)}
@@ -65,7 +66,7 @@ def main():
                              volume_max_over_min=graph.volumes.max() / graph.volumes.min(),
                              l1_error_mm=mean_field_l1(graph, update, config)))
             print(rows[-1])
-    pd.DataFrame(rows).to_csv(HERE / "validation_mean_field.csv", index=False, float_format="%.4g")
+    pd.DataFrame(rows).to_csv(OUT / "validation_mean_field.csv", index=False, float_format="%.4g")
 
 
 if __name__ == "__main__":

@@ -1,12 +1,11 @@
 """Wall time of coarse-graining a DEM run (the AG mill sampling window), median of repeats.
 
-    PYTHONPATH=. NUMBA_NUM_THREADS=2 .venv/bin/python benchmarks/coarse_grain_ag_mill.py \
-        RUN_FOLDER OUT_FOLDER [--repeats 3]
+    NUMBA_NUM_THREADS=2 python -m benchmarks.studies coarse_grain_ag_mill RUN_FOLDER OUT_FOLDER [--repeats 3]
 
 RUN_FOLDER holds dump/particles.dump and dem_summary.json. Each repeat is the
 whole stage as the rule runs it (parse, two kernel passes, fields.npz, .vti,
 PNG maps); the first repeat loads the Numba cache. Appends a row to
-benchmarks/coarse_grain_ag_mill.csv.
+benchmarks/results/coarse_grain_ag_mill.csv.
 """
 from __future__ import annotations
 
@@ -19,18 +18,17 @@ import numba
 import numpy as np
 import pandas as pd
 
-from hetmill.common.dump import iter_frames
+from benchmarks.common import OUT
 from coarse_grain.cli import run
+from hetmill.common.dump import iter_frames
 
-HERE = Path(__file__).parent
 
-
-def main():
-    parser = argparse.ArgumentParser()
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("run_folder", type=Path)
     parser.add_argument("out", type=Path)
     parser.add_argument("--repeats", type=int, default=3)
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     dump = args.run_folder / "dump" / "particles.dump"
     times, kernel_times = [], []
     for _ in range(args.repeats):
@@ -47,7 +45,7 @@ def main():
            "read_and_coarse_grain_s_median": float(np.median(kernel_times))}
     row["particles_per_frame"] = next(iter_frames(dump, ["x"])).n_atoms
     print(row)
-    csv = HERE / "coarse_grain_ag_mill.csv"
+    csv = OUT / "coarse_grain_ag_mill.csv"
     table = pd.DataFrame([row])
     if csv.exists():
         table = pd.concat([pd.read_csv(csv), table], ignore_index=True)

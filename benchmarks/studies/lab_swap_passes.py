@@ -1,6 +1,6 @@
 """How the lab drums' results depend on the swap passes per advection step.
 
-    python benchmarks/lab_swap_passes.py KIN_MIXING KIN_SEGREGATION   ->  benchmarks/lab_swap_passes.{csv,png}
+    python -m benchmarks.studies lab_swap_passes KIN_MIXING KIN_SEGREGATION   # benchmarks/results/lab_swap_passes.{csv,png}
 
 KIN_*: kinematics.npz of the two drums (results/kinematics/<drum>-<hash>/). Mixing
 drum M = 1, seed 1, l = 0.1, 1, 10: Lacey index after 1/2 and 1 revolution;
@@ -11,19 +11,15 @@ per step; the index stops changing once the passes resolve the flowing layer.
 """
 from __future__ import annotations
 
-import sys
+import argparse
 from pathlib import Path
 
-import matplotlib
+import pandas as pd
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import pandas as pd  # noqa: E402
+from benchmarks.common import OUT, pyplot
+from hetmill.kinematics.pipeline import KinematicsResult
+from hetmill.scenes.lab_drum.run import LabDrumConfig, revolutions_to_fraction, run_lab_drum
 
-from hetmill.kinematics.pipeline import KinematicsResult  # noqa: E402
-from hetmill.scenes.lab_drum.run import LabDrumConfig, revolutions_to_fraction, run_lab_drum  # noqa: E402
-
-HERE = Path(__file__).parent
 MIXING_PASSES = (1, 4, 16, 64, 128)
 SEGREGATION_PASSES = (1, 4, 16, 48)
 
@@ -46,6 +42,7 @@ def rows(kin_mixing, kin_segregation):
 
 
 def plot(table: pd.DataFrame, png: Path):
+    plt = pyplot()
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(9, 3.5), constrained_layout=True)
     mixing = table[table["scene"] == "mixing"]
     for l, group in mixing.groupby("parameter"):
@@ -65,13 +62,17 @@ def plot(table: pd.DataFrame, png: Path):
     plt.close(fig)
 
 
-def main(argv):
-    kin_mixing, kin_segregation = (KinematicsResult.load(p) for p in argv[:2])
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("kin_mixing", help="kinematics.npz of the mixing drum")
+    parser.add_argument("kin_segregation", help="kinematics.npz of the segregation drum")
+    args = parser.parse_args(argv)
+    kin_mixing, kin_segregation = (KinematicsResult.load(p) for p in (args.kin_mixing, args.kin_segregation))
     table = pd.DataFrame(list(rows(kin_mixing, kin_segregation)))
-    table.to_csv(HERE / "lab_swap_passes.csv", index=False)
-    plot(table, HERE / "lab_swap_passes.png")
+    table.to_csv(OUT / "lab_swap_passes.csv", index=False)
+    plot(table, OUT / "lab_swap_passes.png")
     print(table.to_string(index=False))
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    main()

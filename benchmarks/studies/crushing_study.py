@@ -1,7 +1,7 @@
 """The crushing-law study on the AG-mill DEM kinematics (docs/crushing.md).
 
-    python -m benchmarks crushing_study [--kinematics NPZ] [--jobs 2] [--only PART ...]
-                                        [--revolutions 13] [--table CSV] [--plot-only] [--markdown]
+    python -m benchmarks.studies crushing_study [--kinematics NPZ] [--jobs 2] [--only PART ...]
+                                                [--revolutions 13] [--table CSV] [--plot-only] [--markdown]
 
 For every law × {crush, crush+mix, crush+seg, all three} × seeds 1–3 at M = 100:
 d50 after 1 and 13 revolutions, outer and inner quarter of the streamlines, grate
@@ -11,11 +11,11 @@ product d50 and P80, breaks per revolution, CPU seconds. PARTs, run in this orde
   lab       the lab-drum calibration's c_o = 1.37 s⁻¹, l = 1.55 (docs/lab_drums.md);
   M1000     the default law, all three, M = 1000, first seed.
 `cost` (not part of the default PARTs) times every law's step, side by side in one
-process (benchmarks/crushing_cost.csv).
-Resumable: one CSV row per finished run (benchmarks/crushing_study.csv); a run whose
+process (benchmarks/results/crushing_cost.csv).
+Resumable: one CSV row per finished run (benchmarks/results/crushing_study.csv); a run whose
 key is already there is skipped, so an interrupted study continues where it stopped.
 --jobs runs that many processes in parallel (each single-threaded Numba). The plot
-(benchmarks/crushing_study.png) is redrawn from the CSV at the end.
+(benchmarks/results/crushing_study.png) is redrawn from the CSV at the end.
 """
 from __future__ import annotations
 
@@ -27,16 +27,14 @@ import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
-from benchmarks.common import KINEMATICS_HELP, ag_kinematics
+from benchmarks.common import KINEMATICS_HELP, OUT, ag_kinematics
 
-HERE = Path(__file__).resolve().parent
-
-TABLE = HERE / "crushing_study.csv"
-PLOT = HERE / "crushing_study.png"
+TABLE = OUT / "crushing_study.csv"
+PLOT = OUT / "crushing_study.png"
 MECHANISMS = {"crush": (False, False), "crush+mix": (False, True), "crush+seg": (True, False),
               "all three": (True, True)}   # (segregation, mixing); crushing always on
 CALIBRATIONS = {"table3": {"c0_per_s": 0.05, "mixing_l": 10.0},
-                # benchmarks/lab_calibration_segregation.json and _mixing.json (docs/lab_drums.md)
+                # benchmarks/results/lab_calibration_segregation.json and _mixing.json (docs/lab_drums.md)
                 "lab": {"c0_per_s": 1.37, "mixing_l": 1.55}}
 SEEDS = (1, 2, 3)
 KEY = ["law", "constants", "calibration", "mechanisms", "seed", "M", "revolutions"]
@@ -121,7 +119,7 @@ def one_run(kinematics_path, key):
             "load_1min": os.getloadavg()[0]}
 
 
-COST_TABLE = HERE / "crushing_cost.csv"
+COST_TABLE = OUT / "crushing_cost.csv"
 
 
 def cost(kinematics_path, repeats=3, revolutions=1.0):
@@ -177,7 +175,7 @@ def append(table, row):
     frame.to_csv(table, index=False)
 
 
-CRITERIA = HERE / "crushing_study_criteria.csv"
+CRITERIA = OUT / "crushing_study_criteria.csv"
 
 
 def criteria(table, path):

@@ -1,0 +1,22 @@
+"""Studies: runs of the model whose outputs are results (errors, PSDs, ratios), not timings.
+
+Each is a module of this package with a `main(argv)`; `python -m benchmarks.studies NAME
+[options]` runs one, `python -m benchmarks.studies` lists them, `NAME --help` gives its
+options. Every study writes into benchmarks/results/ (benchmarks.common.OUT).
+"""
+
+STUDIES = {
+    "batch_continuous_limit": "AG mill: batch over the RTD against continuous, size-blind grate (batch_continuous_limit.csv)",
+    "coarse_grain_ag_mill": "coarse-graining stage on a DEM run folder, as the rule runs it (coarse_grain_ag_mill.csv)",
+    "continuous_ages": "AG mill, 600 t/h: stationary ages? with and without pebble ports, damage law (continuous_ages.csv)",
+    "crushing_study": "crushing laws × mechanisms × seeds on the AG mill, resumable (crushing_study*.csv/png, crushing_cost.csv)",
+    "dem_ratio": "heterarchical run against a DEM of the same mill for 13 revolutions (dem_ratio.csv)",
+    "lab_swap_passes": "lab drums: indices against swap passes per advection step (lab_swap_passes.csv/png)",
+    "mill_pareto": "AG mill: run time against d50/PSD error over M, steps/rev, streamlines (mill_pareto.csv/png)",
+    "mill_scaling": "fitted exponents of the run time against M and points, from mill_pareto.csv (mill_scaling.csv/png)",
+    "mill_study": "AG mill: mechanisms (Fig. 15), M (Fig. 16), sub-steps, rounding of N_k (mill_study.csv, mill_*.png)",
+    "pipeline_stages": "wall and CPU time of every job of a finished run, from its benchmark files (pipeline_stages.csv)",
+    "validation_dt": "validation lattice: L1 error against Δt (p_max), pair and paper (validation_dt.csv/png)",
+    "validation_mean_field": "validation lattices: mean-field exact solution against the cell-level one (validation_mean_field.csv)",
+    "validation_pareto": "validation lattices: run time against L1 error over M (validation_errors.csv, validation_pareto.png)",
+}
