@@ -5,8 +5,8 @@ results_dir: results
 # `default` is built by `snakemake`; `paper` adds its cases for `snakemake paper`.
 # Mixing needs ~45 000 steps (D = 0.01 m2/s on 1 mm cells): only the structured pair
 # case at M = 10 (70 s CPU) is a default; the others (M = 1 and >= 100, the paper scheme,
-# the Voronoi lattice: 50 s CPU to an hour each, benchmarks/validation_errors.csv and
-# benchmarks/pipeline_stages.csv) are paper cases.
+# the Voronoi lattice: 50 s CPU to an hour each, benchmarks/results/validation_errors.csv and
+# benchmarks/results/pipeline_stages.csv) are paper cases.
 validation:
   default:
     - {mechanisms: [segregation, mixing], lattices: [structured, unstructured], schemes: [pair, paper], M: [1, 10, 100], seeds: [1]}
@@ -144,7 +144,7 @@ mill_solver:
   product_window_residence_times: 2   # continuous: product accumulated over this many mean residence times
   max_revolutions: 300        # continuous: the run ends here if it is never steady (its window is then the end)
   crushing_law:               # docs/crushing.md; SI; rho_m defaults to the kinematics' rock density
-    model: coordination       # quenched | damage | coordination | annealed (chosen by benchmarks/crushing_study)
+    model: coordination       # quenched | damage | coordination | annealed (chosen by benchmarks/studies/crushing_study)
     # a law's own constants, only with that law: protection_ratio (coordination, annealed; 2),
     # damage_exponent (damage; 5)
     free_path_ratio: 0.05
