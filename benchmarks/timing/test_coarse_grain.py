@@ -3,7 +3,7 @@
     NUMBA_NUM_THREADS=2 python -m pytest benchmarks/timing/test_coarse_grain.py --benchmark-only [--rounds 3]
 
 Four synthetic frames of n particles (uniform in the lower half of a 3 m AG mill, a 0.3 m
-slab, random velocities and stresses) on a fixed grid (W = 0.13 m, h = 0.065 m), so only the
+slab, solid fraction 0.3, random velocities and stresses) on a fixed grid (W = 0.13 m, h = 0.065 m), so only the
 particle count varies. test_parse_dump: reading the frames back from a dump file;
 test_coarse_grain: both kernel passes on the frames in memory. Each round handles all four
 frames; extra_info has the seconds per frame of the median round and the dump's size.
@@ -24,7 +24,9 @@ def synthetic_frame(rng, n, timestep):
 
     r = RADIUS * np.sqrt(rng.uniform(0, 1, n))
     theta = rng.uniform(np.pi, 2 * np.pi, n)
-    diameter = np.sqrt(0.5 * np.pi * RADIUS ** 2 * 0.6 / n)  # ~ a packed monolayer per slab
+    # a solid fraction of 0.3 over the half disc at every n (the mask needs ν > 0.01), so the
+    # grains shrink as n grows; the kernels' cost depends on n and the grid, not on the size
+    diameter = (0.3 * 0.5 * np.pi * RADIUS ** 2 * 0.3 * 6 / (np.pi * n)) ** (1 / 3)
     columns = {"id": np.arange(n, dtype=float), "type": np.ones(n), "x": r * np.cos(theta), "y": r * np.sin(theta),
                "z": rng.uniform(0, 0.3, n), "vx": rng.normal(size=n), "vy": rng.normal(size=n),
                "vz": rng.normal(size=n), "radius": np.full(n, diameter / 2),

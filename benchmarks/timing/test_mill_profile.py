@@ -26,8 +26,7 @@ from benchmarks.timing.instrument import StageTimer
 
 ONE_REVOLUTION = dict(M=100, revolutions=1.0, output_revolutions=(0, 1), n_tracers=12)
 CRUSHING_ALONE = {"segregation": False, "mixing": False}
-COMMON_WORK = [("hetmill.model.solver", "MillSolver._swap_pass"), ("hetmill.model.solver", "MillSolver.swap_inputs"),
-               ("hetmill.model.mechanisms.mixing", "Diffusivity.__call__"),
+COMMON_WORK = [("hetmill.model.solver", "MillSolver._swap_pass"), ("hetmill.model.mechanisms.mixing", "Diffusivity.__call__"),
                ("hetmill.model.mechanisms.swaps.common", "DiffusivityAtPoints.__call__")]
 SWAP_WORK = {  # scheme -> the functions of segregation and mixing a step calls
     "pair": COMMON_WORK + [("hetmill.model.mechanisms.swaps.pair", "PairScheme.advance"),
@@ -38,7 +37,6 @@ SWAP_WORK = {  # scheme -> the functions of segregation and mixing a step calls
                             ("hetmill.model.mechanisms.swaps.paper", "PaperScheme.point_fields"),
                             ("hetmill.model.mechanisms.swaps.paper", "_point_statistics"),
                             ("hetmill.model.mechanisms.swaps.paper", "_least_squares_gradients"),
-                            ("hetmill.model.mechanisms.swaps.paper", "_paper_choose_impl"),
                             ("hetmill.model.mechanisms.swaps.paper", "_paper_apply"),
                             ("hetmill.model.mechanisms.swaps.paper", "_paper_late_substeps")],
 }
