@@ -16,6 +16,7 @@ import json
 import os
 import re
 import resource
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -85,7 +86,11 @@ def test_jit_compile(benchmark, cli_kinematics, rounds, cache):
         return (tempfile.mkdtemp(prefix="numba-cache-"),), {}
 
     def short_run(cache_dir=None):
-        runs.append(mill_process(cli_kinematics, 100, 0.05, cache_dir))
+        try:
+            runs.append(mill_process(cli_kinematics, 100, 0.05, cache_dir))
+        finally:
+            if cache_dir is not None:
+                shutil.rmtree(cache_dir, ignore_errors=True)
 
     if cache == "empty":
         benchmark.pedantic(short_run, setup=fresh_cache, rounds=rounds)
