@@ -29,7 +29,7 @@ rule mill_run:
     benchmark:
         f"{RESULTS}/benchmarks/mill/{{run}}-{{mhash}}.tsv"
     # A step at M <= 300 has too little work per kernel for two threads to pay against two
-    # one-thread jobs side by side (benchmarks/mill_speed*.csv); M = 1000 takes both cores.
+    # one-thread jobs side by side (benchmarks/results/mill_speed*.csv); M = 1000 takes both cores.
     threads: lambda wildcards: 1 if mill_run_M(wildcards.run) <= 300 else 2
     resources:
         mem_mb=6000,
