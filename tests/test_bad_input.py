@@ -21,6 +21,7 @@ import pytest
 import yaml
 
 from coarse_grain.cli import main as coarse_grain_cli
+from hetmill.common.dump import iter_frames, write_dump
 from hetmill.common.fields import save_fields
 from hetmill.cli import main as hetmill_cli
 from hetmill.kinematics.__main__ import main as kinematics_cli
@@ -384,6 +385,62 @@ KINEMATICS_CASES = {
 }
 
 
+def edges_changed(change):
+    """The graph arrays (edges, edge_lengths, edge_normals) rewritten together by change(arrays)."""
+    return lambda s, t: rewritten(s, t, "kinematics", change)
+
+
+def without_edges(arrays):
+    for name in ("edges", "edge_lengths", "edge_normals"):
+        arrays[name] = arrays[name][:0]
+
+
+def without_point(arrays, point: int):
+    keep = ~np.any(arrays["edges"] == point, axis=1)
+    for name in ("edges", "edge_lengths", "edge_normals"):
+        arrays[name] = arrays[name][keep]
+
+
+def with_edge_repeated(arrays, edge: int, reverse: bool):
+    e = arrays["edges"][edge]
+    arrays["edges"] = np.vstack([arrays["edges"], e[::-1] if reverse else e])
+    arrays["edge_lengths"] = np.append(arrays["edge_lengths"], arrays["edge_lengths"][edge])
+    arrays["edge_normals"] = np.vstack([arrays["edge_normals"], arrays["edge_normals"][edge]])
+
+
+def scaled(name: str, factor, at=None):
+    def change(arrays):
+        if at is None:
+            arrays[name] = arrays[name] * factor
+        else:
+            arrays[name][at] *= factor
+    return lambda s, t: rewritten(s, t, "kinematics", change)
+
+
+# Well-formed, correctly checksummed files wrong in content: only the semantic checks of
+# KinematicsResult.check catch them.
+KINEMATICS_CASES.update({
+    "point_xy NaN": (scaled("point_xy", np.nan, (4, 0)), ["'point_xy' is not finite at point 4"]),
+    "point field NaN": (scaled("field_shear_rate", np.nan, 2), ["'field_shear_rate' is not finite at point 2"]),
+    "negative fluctuating velocity": (scaled("field_fluctuating_velocity", -1.0, 6),
+                                      ["'field_fluctuating_velocity' is negative at point 6"]),
+    "negative kinetic pressure": (scaled("field_kinetic_pressure", -1.0, 0), ["'field_kinetic_pressure' is negative"]),
+    "rho_b zero": (scaled("field_rho_b", 0.0, 9), ["'field_rho_b' is not positive at point 9"]),
+    "pressure of flipped sign": (scaled("field_pressure", -1.0), ["'field_pressure' is tensile on average"]),
+    "no edges": (edges_changed(without_edges), ["'edges' is empty"]),
+    "a self-loop": (edges_changed(lambda a: a["edges"].__setitem__((3, 1), a["edges"][3, 0])),
+                    ["'edges' row 3 joins point"]),
+    "an edge twice": (edges_changed(lambda a: with_edge_repeated(a, 7, reverse=False)), ["both join points"]),
+    "an edge twice, reversed": (edges_changed(lambda a: with_edge_repeated(a, 7, reverse=True)), ["both join points"]),
+    "an isolated point": (edges_changed(lambda a: without_point(a, 11)), ["'edges' falls apart into 2 pieces",
+                                                                          "point 11 is not connected"]),
+    "zero edge length": (scaled("edge_lengths", 0.0, 5), ["'edge_lengths' row 5 is 0.0"]),
+    "dt of no whole number of steps": (scaled("dt", 1.01), ["'dt'", "steps per revolution"]),
+    "dt of another steps per revolution": (scaled("dt", 40 / 41), ["'streamline_n_points'", "'streamline_period'"]),
+    "a streamline period edited": (scaled("streamline_period", 1.2, 2), ["streamline 2", "'streamline_period'"]),
+})
+
+
 
 @pytest.mark.parametrize("case", KINEMATICS_CASES)
 def test_a_bad_kinematics_file_is_refused_naming_it(tmp_path, capsys, finished, kin_file, case):
@@ -429,6 +486,30 @@ FIELDS_CASES = {
 }
 
 
+def at_charge_cell(name: str, value: float):
+    """fields.npz with `name` set to value at the first mask cell, (row j, column i)."""
+    def change(arrays):
+        j, i = np.argwhere(arrays["mask"])[0]
+        arrays[name][j, i] = value
+    return lambda s, t: rewritten(s, t, "fields", change)
+
+
+def tensile(arrays):
+    arrays["pressure"] = np.where(arrays["mask"], -100.0, 0.0)
+
+
+# Well-formed, correctly checksummed fields wrong in content: caught by the checks of Fields.
+FIELDS_CASES.update({
+    "NaN kinetic pressure in the mask": (at_charge_cell("kinetic_pressure", np.nan),
+                                         ["'kinetic_pressure' is not finite inside the mask", "at cell (row"]),
+    "negative kinetic pressure": (at_charge_cell("kinetic_pressure", -5.0), ["'kinetic_pressure' is negative", "-5"]),
+    "negative fluctuating velocity": (at_charge_cell("fluctuating_velocity", -0.1), ["'fluctuating_velocity' is negative"]),
+    "negative rho_b": (at_charge_cell("rho_b", -1.0), ["'rho_b' is negative"]),
+    "negative solid fraction": (at_charge_cell("solid_fraction", -0.2), ["'solid_fraction' is negative"]),
+    "tensile pressure": (lambda s, t: rewritten(s, t, "fields", tensile), ["'pressure' is tensile on average", "-100"]),
+})
+
+
 @pytest.mark.parametrize("case", FIELDS_CASES)
 def test_a_bad_fields_file_is_refused_naming_it(tmp_path, capsys, fields_file, kin_file, case):
     make, wanted = FIELDS_CASES[case]
@@ -469,6 +550,39 @@ def test_a_bad_dem_summary_is_refused_naming_it(tmp_path, capsys, dem_run, case)
     bad = make(dem_run / "dem_summary.json", tmp_path / "dem_summary.json")
     out = tmp_path / "fields"
     rc = coarse_grain_cli([str(dem_run / "dump" / "particles.dump"), "--summary", str(bad), "--out", str(out), "--no-plots"])
+    refused(capsys, 2, rc, [str(bad), *wanted])
+    assert not (out / "fields.npz").exists()
+
+
+def edited_dump(change):
+    """The fake DEM run's dump with change(frames) applied to its frames (read in full)."""
+    def make(source: Path, target: Path) -> Path:
+        frames = list(iter_frames(source))
+        change(frames)
+        for k, frame in enumerate(frames):
+            write_dump(target, frame.timestep, frame.box, frame.columns, append=k > 0)
+        return target
+    return make
+
+
+def emptied(frame):
+    frame.columns = {name: values[:0] for name, values in frame.columns.items()}
+
+
+DUMP_CASES = {
+    "a frame with no atoms": (edited_dump(lambda f: emptied(f[1])), ["frame of timestep 2000 has no atoms"]),
+    "a negative radius": (edited_dump(lambda f: f[0]["radius"].__setitem__(17, -0.01)),
+                          ["atom 17 of timestep 1000 has radius -0.01"]),
+    "a zero mass": (edited_dump(lambda f: f[2]["mass"].__setitem__(3, 0.0)), ["atom 3 of timestep 3000 has mass 0"]),
+}
+
+
+@pytest.mark.parametrize("case", DUMP_CASES)
+def test_a_bad_dump_is_refused_naming_it(tmp_path, capsys, dem_run, case):
+    make, wanted = DUMP_CASES[case]
+    bad = make(dem_run / "dump" / "particles.dump", tmp_path / "bad.dump")
+    out = tmp_path / "fields"
+    rc = coarse_grain_cli([str(bad), "--summary", str(dem_run / "dem_summary.json"), "--out", str(out), "--no-plots"])
     refused(capsys, 2, rc, [str(bad), *wanted])
     assert not (out / "fields.npz").exists()
 
@@ -527,6 +641,12 @@ CHECKPOINT_CASES = {
 }
 
 
+CHECKPOINT_CASES["step disagreeing with the offsets"] = (
+    edited_checkpoint(lambda a: a.update(step=a["step"] + 1)), "same", RUN,
+    ["'step' 41 disagrees with its ring 'offsets'", "ring 0"])
+CHECKPOINT_CASES["one ring's offset edited"] = (
+    edited_checkpoint(lambda a: a["offsets"].__setitem__(2, (a["offsets"][2] + 1) % np.diff(a["streamline_start"])[2])),
+    "same", RUN, ["disagrees with its ring 'offsets': ring 2", "1 of 5 rings disagree"])
 CHECKPOINT_CASES["a tracer twice"] = (edited_checkpoint(lambda a: a["carried"][2].__setitem__(a["carried"][2] == 1, 0.0)),
                                       "same", RUN, ["tracer ids"])
 

@@ -34,6 +34,8 @@ import numpy as np
 #: `c_stress[1..6]` is LIGGGHTS `compute stress/atom` (xx, yy, zz, xy, xz, yz),
 #: in pressure*volume units and with the sign of -pressure: see fields.py.
 STRESS_COLUMNS = tuple(f"c_stress[{k}]" for k in range(1, 7))
+#: Per-atom columns that must be positive when read (finite every value is already).
+POSITIVE_COLUMNS = ("radius", "mass")
 
 
 @dataclass
@@ -212,9 +214,16 @@ def _frames_of_reader(reader: _LineReader, wanted, keep) -> Iterator[Frame]:
                                f"the file ends after {len(lines)}", reader.line_number + 1)
         if not keep(timestep):
             continue
+        if n_atoms == 0:  # an empty frame in a time average would dilute every field
+            raise reader.error(f"frame of timestep {timestep} has no atoms")
         table = _parse_block(reader, lines, len(names), first_atom_line)
         selected = names if wanted is None else list(wanted)
         columns = {c: np.ascontiguousarray(table[:, names.index(c)]) for c in selected}
+        for name in POSITIVE_COLUMNS:
+            bad = np.flatnonzero(columns[name] <= 0) if name in columns else ()
+            if len(bad):
+                raise reader.error(f"atom {int(bad[0])} of timestep {timestep} has {name} {columns[name][bad[0]]:.6g}: "
+                                   f"every atom's {name} must be positive", first_atom_line + int(bad[0]))
         yield Frame(timestep=timestep, box=box, columns=columns, source=name)
 
 

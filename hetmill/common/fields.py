@@ -40,6 +40,29 @@ GRID_ARRAYS = (
 )
 SCALARS = ("rho_m", "mean_diameter", "mill_radius", "omega", "slab_thickness", "charge_mass")
 CONTRACT_KEYS = ("x", "y", *GRID_ARRAYS, "mask", *SCALARS)
+#: Arrays that are magnitudes or densities: negative anywhere the charge is read is a wrong file.
+NON_NEGATIVE = ("rho_b", "solid_fraction", "fluctuating_velocity", "kinetic_pressure")
+
+
+def first_index(bad: np.ndarray) -> tuple:
+    """Index of the first True of a boolean array (for naming a bad value)."""
+    return tuple(int(i) for i in np.unravel_index(int(np.argmax(bad)), bad.shape))
+
+
+def tensile_mean_pressure(pressure: np.ndarray) -> str | None:
+    """Why `pressure` (the values the charge is read at) is wrong, or None.
+
+    P is not held to P >= 0 value by value: the in-plane coarse-grained P can be tensile
+    where contacts are sparse (the frictional part of the virial), and the model reads
+    that as no confinement (P+ = max(P, 0), hetmill/model/mechanisms/mixing.py,
+    docs/model.md §3.4). A charge under gravity is compressed on the whole, though: a
+    negative mean is a flipped sign (LIGGGHTS' stress/atom has the sign of -P), which the
+    clip would turn into D = 0 over most of the mill without a word."""
+    mean = float(np.mean(pressure))
+    if mean < 0:
+        return (f"'pressure' is tensile on average (mean {mean:.6g} Pa, negative at {np.mean(pressure < 0):.0%} "
+                "of the charge): a compressed charge has a positive mean pressure (a flipped sign?)")
+    return None
 
 
 @dataclass(frozen=True)
@@ -116,9 +139,25 @@ class Fields:
         if not mask.any():
             raise ValueError(f"{self.source}: 'mask' is empty: no charge on the grid")
         set_("mask", mask)
-        for name in GRID_ARRAYS:  # outside the mask nothing is read
-            if not np.all(np.isfinite(getattr(self, name)[mask])):
-                raise ValueError(f"{self.source}: '{name}' is not finite inside the mask")
+        for name in self.names("grid"):  # outside the mask nothing is read
+            if name == "mask":
+                continue
+            values = getattr(self, name)
+            bad = mask & ~np.isfinite(values)
+            if bad.any():
+                j, i = first_index(bad)
+                raise ValueError(f"{self.source}: '{name}' is not finite inside the mask "
+                                 f"({values[j, i]} at cell (row {j}, column {i}))")
+        for name in NON_NEGATIVE:
+            values = getattr(self, name)
+            bad = mask & (values < 0)
+            if bad.any():
+                j, i = first_index(bad)
+                raise ValueError(f"{self.source}: '{name}' is negative inside the mask "
+                                 f"({values[j, i]:.6g} at cell (row {j}, column {i}))")
+        tensile = tensile_mean_pressure(self.pressure[mask])
+        if tensile:
+            raise ValueError(f"{self.source}: {tensile}")
         for name in SCALARS:
             value = float(getattr(self, name))
             if not np.isfinite(value):

@@ -11,12 +11,14 @@ from pathlib import Path
 
 import numpy as np
 import scipy.ndimage as ndi
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
-from hetmill.common.fields import Fields
+from hetmill.common.fields import NON_NEGATIVE, Fields, first_index, tensile_mean_pressure
 from hetmill.common.graph import CellGraph
 from hetmill.common import stage_file
 
-from .material_points import place_points
+from .material_points import MIN_POINTS_PER_LOOP, place_points
 from .sampling import GridSampler
 from .stream_function import solve_stream_function
 from .streamlines import closed_loops, domain_polygon, oriented_psi, polygon_area, trace_streamlines
@@ -28,12 +30,12 @@ from .tessellation import cell_quadrature, voronoi_tessellation
 # +-5 % ring-to-ring alternation on a DEM field, a second the rest).
 BALANCE_PASSES = 2
 
-# Fields arrays sampled at every material point (same names in point_fields).
 # kind of kinematics.npz in its format record (version: hetmill.common.stage_file.FORMAT_VERSIONS)
 FILE_KIND = "kinematics"
 # arrays every kinematics.npz holds (the dataclass's, plus the report)
 SCALARS = ("dt", "dpsi", "omega", "rho_m", "mean_diameter")
 
+# Fields arrays sampled at every material point (same names in point_fields).
 POINT_FIELDS = ("rho_b", "velocity_x", "velocity_y", "fluctuating_velocity", "pressure",
                 "contact_pressure", "kinetic_pressure", "shear_rate", "inertial_number",
                 "grad_pk_x", "grad_pk_y", "solid_fraction")
@@ -112,7 +114,10 @@ class KinematicsResult:
 
     def check(self, source) -> None:
         """The values the solver relies on: positive finite scalars, consistent CSR rings,
-        edges between existing points, positive volumes and masses, finite fields."""
+        edges between existing points, positive volumes and masses; then what the values
+        mean: finite positions and fields, signs of magnitudes and densities, dt of a whole
+        number of steps per revolution matching every streamline's period, one connected
+        graph without self-loops or repeated faces."""
         def fail(message):
             raise ValueError(f"{source}: {message}")
 
@@ -140,6 +145,84 @@ class KinematicsResult:
         for name, a in self.point_fields.items():
             if a.shape != (n,):
                 fail(f"point field {name!r} has shape {a.shape}, expected ({n},)")
+        self._check_values(fail)
+        self._check_time_step(fail)
+        self._check_graph(fail)
+
+    def _check_values(self, fail) -> None:
+        """Finite positions and point fields; magnitudes and densities not negative, rho_b
+        positive (the segregation drift divides by it); the pressure's sign as the fields'."""
+        bad = ~np.isfinite(self.point_xy)
+        if bad.any():
+            i = first_index(bad)[0]
+            fail(f"'point_xy' is not finite at point {i} ({self.point_xy[i].tolist()})")
+        for name, a in self.point_fields.items():
+            bad = ~np.isfinite(a)
+            if bad.any():
+                i = first_index(bad)[0]
+                fail(f"point field 'field_{name}' is not finite at point {i} ({a[i]})")
+        for name in NON_NEGATIVE:
+            a = self.point_fields.get(name)
+            bad = None if a is None else (a <= 0 if name == "rho_b" else a < 0)
+            if bad is not None and bad.any():
+                i = first_index(bad)[0]
+                fail(f"point field 'field_{name}' is {'not positive' if name == 'rho_b' else 'negative'} "
+                     f"at point {i} ({a[i]:.6g})")
+        if "pressure" in self.point_fields:   # equal-mass points: their mean is the charge's
+            tensile = tensile_mean_pressure(self.point_fields["pressure"])
+            if tensile:
+                fail(tensile.replace("'pressure'", "point field 'field_pressure'"))
+
+    def _check_time_step(self, fail) -> None:
+        """dt = 2 pi / |omega| / S for a whole number S of steps per revolution, and every
+        streamline's N_k = round(T_k / dt): N_k dt within dt/2 of T_k (and within the
+        largest period error the file's report states)."""
+        counts, periods = self.streamline_n_points, self.streamline_period
+        if counts.shape != (self.n_streamlines,) or not np.array_equal(counts, np.diff(self.streamline_start)):
+            fail(f"'streamline_n_points' {counts.tolist()[:8]} is not the ring lengths of 'streamline_start'")
+        if periods.shape != counts.shape or not np.all(np.isfinite(periods)) or np.any(periods <= 0):
+            fail(f"'streamline_period' must hold {counts.size} finite positive periods")
+        revolution = 2 * np.pi / abs(self.omega)
+        steps = revolution / self.dt
+        if abs(steps - round(steps)) > 1e-6 * steps or round(steps) < MIN_POINTS_PER_LOOP:
+            fail(f"'dt' = {self.dt:.9g} s is not the revolution period 2 pi/|omega| = {revolution:.9g} s over a whole "
+                 f"number of steps (it makes {steps:.6g} steps per revolution)")
+        error = np.abs(counts * self.dt - periods)
+        stated = self.report.get("period_error_max_abs")
+        allowed = np.minimum(0.5 * self.dt, periods * stated) if stated is not None else 0.5 * self.dt
+        bad = error > allowed * (1 + 1e-9) + 1e-12 * periods
+        if bad.any():
+            k = first_index(bad)[0]
+            fail(f"streamline {k}: 'streamline_n_points' {int(counts[k])} x 'dt' {self.dt:.9g} s = "
+                 f"{counts[k] * self.dt:.9g} s is not its 'streamline_period' {periods[k]:.9g} s within the "
+                 f"rounding (dt/2{'' if stated is None else f', the report states {stated:.3g} relative at most'})")
+
+    def _check_graph(self, fail) -> None:
+        """One connected graph of faces: edges when there are several points, no self-loop,
+        no face twice (in either orientation), finite positive face lengths."""
+        e, n = self.edges, self.point_xy.shape[0]
+        if n > 1 and e.shape[0] == 0:
+            fail(f"'edges' is empty: {n} points without a face between them")
+        bad = e[:, 0] == e[:, 1]
+        if bad.any():
+            k = first_index(bad)[0]
+            fail(f"'edges' row {k} joins point {int(e[k, 0])} to itself")
+        pairs = np.sort(e, axis=1)
+        order = np.lexsort((pairs[:, 1], pairs[:, 0]))
+        repeated = np.all(pairs[order[1:]] == pairs[order[:-1]], axis=1)
+        if repeated.any():
+            k = first_index(repeated)[0]
+            a, b = sorted((int(order[k]), int(order[k + 1])))
+            fail(f"'edges' rows {a} and {b} both join points {int(pairs[a, 0])} and {int(pairs[a, 1])}")
+        bad = ~(np.isfinite(self.edge_lengths) & (self.edge_lengths > 0))
+        if bad.any():
+            k = first_index(bad)[0]
+            fail(f"'edge_lengths' row {k} is {self.edge_lengths[k]} (face lengths must be finite and positive)")
+        adjacency = coo_matrix((np.ones(e.shape[0]), (e[:, 0], e[:, 1])), shape=(n, n))
+        n_pieces, piece = connected_components(adjacency, directed=False)
+        if n_pieces > 1:
+            i = first_index(piece != piece[0])[0]
+            fail(f"the graph of 'edges' falls apart into {n_pieces} pieces: point {i} is not connected to point 0")
 
 
 def _csr(rings):

@@ -130,7 +130,8 @@ class MillState:
     def load(cls, path: Path, inputs_hash: str) -> tuple["MillState", dict]:
         """(state, the other arrays) of a checkpoint written for inputs_hash; ValueError
         naming the file when it is unreadable, corrupt, of another run, or its state is not
-        a state (shapes, a negative step, non-finite or non-positive sizes, non-finite properties)."""
+        a state (shapes, a negative step, non-finite or non-positive sizes, non-finite properties,
+        ring offsets that are not step mod N_k)."""
         names = ("sizes", "carried", "offsets", "streamline_start", "step")
         data, _ = stage_file.read_npz(path, CHECKPOINT_KIND, required=names, expected_inputs_hash=inputs_hash)
         sizes, carried, offsets, start, step = (data.pop(k) for k in names)
@@ -144,4 +145,12 @@ class MillState:
             raise ValueError(f"{path}: checkpoint cell properties must be finite")
         if int(step) < 0 or np.any(offsets < 0) or np.any(offsets >= np.diff(start)):
             raise ValueError(f"{path}: checkpoint step {int(step)} or ring offsets out of range")
+        # every step advances every ring by one point (advect), so the step fixes every offset
+        expected = int(step) % np.diff(start)
+        wrong = np.flatnonzero(offsets != expected)
+        if wrong.size:
+            k = int(wrong[0])
+            raise ValueError(f"{path}: checkpoint 'step' {int(step)} disagrees with its ring 'offsets': ring {k} "
+                             f"({int(np.diff(start)[k])} points) has offset {int(offsets[k])}, step mod N_k is "
+                             f"{int(expected[k])} ({wrong.size} of {offsets.size} rings disagree)")
         return cls(sizes, carried, offsets, start, int(step)), data
