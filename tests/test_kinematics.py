@@ -192,7 +192,7 @@ def test_flux_through_a_mask_that_cuts_the_flow_is_reported(rigid):
     fields, result = rigid
     X, Y = np.meshgrid(fields.x, fields.y)
     cut = replace(fields, mask=fields.mask & (Y < 0.3))
-    leaky = run_kinematics(cut, 8, 100).report
+    leaky = run_kinematics(cut, 8, 100, min_charge_fraction=0.0).report
     # rigid rotation carries rho_b omega (R^2 - 0.3^2) / 2 across the chord y = 0.3 in each direction
     crossing = fields.rho_b.max() * 0.5 * (1.0 - 0.3**2) / 2
     assert leaky["boundary_outflow_kg_per_m_s"] == pytest.approx(crossing, rel=0.15)
@@ -217,10 +217,13 @@ def test_a_second_counter_rotating_cell_shows_in_the_tube_mass(rigid):
     vx = (psi(X, Y + e) - psi(X, Y - e)) / (2 * e * rho)
     vy = -(psi(X + e, Y) - psi(X - e, Y)) / (2 * e * rho)
     two_cells = replace(fields, velocity_x=vx * fields.mask, velocity_y=vy * fields.mask)
-    report = run_kinematics(two_cells, 6, 100).report
+    report = run_kinematics(two_cells, 6, 100, min_charge_fraction=0.0).report
     assert report["n_streamlines_closed"] == 6
     assert report["tube_mass_over_charge_mass"] == pytest.approx(0.5, abs=0.02)
     assert report["tessellation_mass_over_charge_mass"] == pytest.approx(0.5, abs=0.02)
+    with pytest.raises(ValueError, match=r"keeps 6 of the 6 streamlines .* stream tubes hold (49|50|51)\.\d% of the "
+                                         r"charge's mass \(at least 80% required\)"):
+        run_kinematics(two_cells, 6, 100)
 
 
 def test_snakemake_plans_both_lab_drums_without_dem(tmp_path):
@@ -268,7 +271,7 @@ def test_rejected_streamlines_are_reported_and_leave_their_tubes_out():
     """Too few steps per revolution: the fast inner loops would get 2 points; they are
     rejected with the reason, and their tubes' mass is missing from the tube mass."""
     fields = rolling_drum_fields(replace(MIXING_DRUM, grid_cells=120))
-    result = run_kinematics(fields, n_streamlines=8, steps_per_revolution=5)
+    result = run_kinematics(fields, n_streamlines=8, steps_per_revolution=5, min_charge_fraction=0.0)
     rejected = result.report["rejected"]
     assert [r["tube"] for r in rejected] == [7, 8]
     assert all("gives 2 points" in r["reason"] for r in rejected)
@@ -277,3 +280,23 @@ def test_rejected_streamlines_are_reported_and_leave_their_tubes_out():
     assert 0.6 < result.report["tube_mass_over_charge_mass"] < 0.95
     # the cells of the kept points still tile the whole charge
     assert result.report["tessellation_mass_over_charge_mass"] == pytest.approx(1.0, abs=0.01)
+    with pytest.raises(ValueError, match=r"keeps 6 of the 8 streamlines asked for \(at least 90% required\).*"
+                                         r"rejected for: period .* gives 2 points"):
+        run_kinematics(fields, n_streamlines=8, steps_per_revolution=5, min_streamline_fraction=0.9,
+                       min_charge_fraction=0.0)
+
+
+def test_cli_refuses_a_partial_kinematics_unless_accepted(tmp_path, capsys):
+    """A mask cutting the circulation leaves a third of the charge outside every closed
+    tube: refused with the numbers, written with --accept-partial."""
+    fields = rigid_rotation_fields(radius=1.0, omega=0.5, cells=60)
+    X, Y = np.meshgrid(fields.x, fields.y)
+    save_fields(replace(fields, mask=fields.mask & (Y < 0.3)), tmp_path / "fields.npz")
+    argv = [str(tmp_path / "fields.npz"), "--n-streamlines", "6", "--steps-per-revolution", "60"]
+    assert kinematics_cli([*argv, "--out", str(tmp_path / "refused")]) == 2
+    err = capsys.readouterr().err
+    assert "keeps 6 of the 6 streamlines" in err and "of the charge's mass (at least 80% required)" in err, err
+    assert "--accept-partial" in err and not (tmp_path / "refused" / "kinematics.npz").exists()
+    assert kinematics_cli([*argv, "--out", str(tmp_path / "accepted"), "--accept-partial"]) == 0
+    report = KinematicsResult.load(tmp_path / "accepted" / "kinematics.npz").report
+    assert report["tube_mass_over_charge_mass"] < 0.8

@@ -22,7 +22,7 @@ from hetmill.common.folder_lock import folder_lock
 
 from .drum import DrumParameters, rolling_drum_fields
 from .output import write_outputs
-from .pipeline import run_kinematics
+from .pipeline import MIN_CHARGE_FRACTION, MIN_STREAMLINE_FRACTION, run_kinematics
 
 
 def _common(parser: argparse.ArgumentParser):
@@ -30,6 +30,9 @@ def _common(parser: argparse.ArgumentParser):
     parser.add_argument("--n-streamlines", type=int, default=20, help="number of stream tubes")
     parser.add_argument("--steps-per-revolution", type=int, default=200, help="dt = T_rev / this")
     parser.add_argument("--title", default="", help="figure title")
+    parser.add_argument("--accept-partial", action="store_true",
+                        help=f"write a kinematics that keeps fewer than {MIN_STREAMLINE_FRACTION * 100:g} %% of the streamlines "
+                             f"or whose tubes hold less than {MIN_CHARGE_FRACTION * 100:g} %% of the charge (refused otherwise)")
 
 
 def drum_parameters_from(args) -> DrumParameters:
@@ -84,7 +87,8 @@ def _kinematics(args, fields, fields_record: dict, source: dict) -> int:
     (fields_record) and the stage's parameters."""
     inputs = {**fields_record, "n_streamlines": args.n_streamlines, "steps_per_revolution": args.steps_per_revolution}
     with progress_bar(2, "kinematics") as bar:
-        result = run_kinematics(fields, args.n_streamlines, args.steps_per_revolution)
+        least = {"min_streamline_fraction": 0.0, "min_charge_fraction": 0.0} if args.accept_partial else {}
+        result = run_kinematics(fields, args.n_streamlines, args.steps_per_revolution, **least)
         bar.update(1)
         write_outputs(result, fields, args.out, args.title, stage_file.inputs_hash(inputs))
         bar.update(1)

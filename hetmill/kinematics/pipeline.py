@@ -30,6 +30,12 @@ from .tessellation import cell_quadrature, voronoi_tessellation
 # +-5 % ring-to-ring alternation on a DEM field, a second the rest).
 BALANCE_PASSES = 2
 
+# A kinematics is refused below these shares of the streamlines requested and of the
+# charge's mass in the kept stream tubes (report: n_streamlines_closed,
+# tube_mass_over_charge_mass): the mill would run on the part of the charge that closed.
+MIN_STREAMLINE_FRACTION = 0.5
+MIN_CHARGE_FRACTION = 0.8
+
 # kind of kinematics.npz in its format record (version: hetmill.common.stage_file.FORMAT_VERSIONS)
 FILE_KIND = "kinematics"
 # arrays every kinematics.npz holds (the dataclass's, plus the report)
@@ -272,11 +278,31 @@ def cell_masses(fields: Fields, mask: np.ndarray, points: np.ndarray, tess) -> n
     return np.bincount(owner, weights=weights * np.nan_to_num(rho_nodes), minlength=points.shape[0])
 
 
-def run_kinematics(fields: Fields, n_streamlines: int, steps_per_revolution: int) -> KinematicsResult:
+def partial_kinematics(report: dict, min_streamline_fraction: float, min_charge_fraction: float) -> str | None:
+    """Why a kinematics keeps too little of what was asked (docs/kinematics.md), or None:
+    fewer closed streamlines than min_streamline_fraction of those requested, or kept
+    stream tubes holding less than min_charge_fraction of the charge's mass."""
+    closed, requested = report["n_streamlines_closed"], report["n_streamlines_requested"]
+    share = report["tube_mass_over_charge_mass"]
+    if closed < min_streamline_fraction * requested or share < min_charge_fraction:
+        reasons = sorted({r["reason"] for r in report["rejected"]})
+        return (f"the kinematics keeps {closed} of the {requested} streamlines asked for (at least "
+                f"{min_streamline_fraction:.0%} required) and its stream tubes hold {share:.1%} of the charge's mass "
+                f"(at least {min_charge_fraction:.0%} required)"
+                + (f"; streamlines rejected for: {'; '.join(reasons[:3])}" if reasons else "")
+                + "; accept it with --accept-partial (min_streamline_fraction = min_charge_fraction = 0)")
+    return None
+
+
+def run_kinematics(fields: Fields, n_streamlines: int, steps_per_revolution: int,
+                   min_streamline_fraction: float = MIN_STREAMLINE_FRACTION,
+                   min_charge_fraction: float = MIN_CHARGE_FRACTION) -> KinematicsResult:
     """The whole stage on one field (analytic or DEM); deterministic, no random numbers.
 
     Raises ValueError for a field with no closed flow (zero velocity, a mask
-    with holes, no closed contour around the eye) instead of searching on.
+    with holes, no closed contour around the eye) instead of searching on, and
+    for a kinematics that keeps less than min_streamline_fraction of the streamlines
+    or whose tubes hold less than min_charge_fraction of the charge (0 accepts any).
     """
     sf = solve_stream_function(fields)
     hx, hy = fields.spacing
@@ -337,6 +363,9 @@ def run_kinematics(fields: Fields, n_streamlines: int, steps_per_revolution: int
         "domain_area_m2": polygon_area(domain),
         "mask_area_m2": float(sf.mask.sum() * hx * hy),
     }
+    partial = partial_kinematics(report, min_streamline_fraction, min_charge_fraction)
+    if partial:
+        raise ValueError(partial)
     loop_start, loop_xy = _csr(mp.loops)
     g = tess.graph
     return KinematicsResult(
