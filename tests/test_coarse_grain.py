@@ -340,6 +340,31 @@ def test_malformed_atom_line_names_file_and_line(tmp_path, bad, message):
         list(iter_frames(path))
 
 
+@pytest.mark.parametrize("column, value", [("radius", "-0.01"), ("mass", "0")])
+def test_a_non_positive_radius_or_mass_names_file_line_and_atom(tmp_path, column, value):
+    lines = dump_lines(tmp_path)
+    names = lines[8].split()[2:]
+    target = 9 + 4  # 0-based: atom 4 of the first frame
+    tokens = lines[target].split()
+    tokens[names.index(column)] = value
+    lines[target] = " ".join(tokens) + "\n"
+    path = tmp_path / "bad.dump"
+    path.write_text("".join(lines))
+    with pytest.raises(ValueError, match=rf"bad\.dump:{target + 1}: atom 4 of timestep 1000 has {column} {value}"):
+        list(iter_frames(path))
+    assert len(list(iter_frames(path, columns=["x"]))) == 2  # a column not read is not checked
+
+
+def test_a_frame_without_atoms_is_refused_unless_outside_the_window(tmp_path):
+    path = tmp_path / "holey.dump"
+    frame = frames(rigid_rotation(1.0), n_frames=1)[0]
+    write_dump(path, 500, frame.box, {name: values[:0] for name, values in frame.columns.items()})
+    write_dump(path, 1000, frame.box, frame.columns, append=True)
+    with pytest.raises(ValueError, match=r"holey\.dump:\d+: frame of timestep 500 has no atoms"):
+        list(iter_frames(path))
+    assert [f.timestep for f in iter_frames(path, timestep_range=(1000, None))] == [1000]
+
+
 def test_malformed_header_and_missing_column(tmp_path):
     lines = dump_lines(tmp_path)
     path = tmp_path / "bad.dump"
