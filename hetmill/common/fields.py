@@ -61,7 +61,7 @@ def tensile_mean_pressure(pressure: np.ndarray) -> str | None:
     mean = float(np.mean(pressure))
     if mean < 0:
         return (f"'pressure' is tensile on average (mean {mean:.6g} Pa, negative at {np.mean(pressure < 0):.0%} "
-                "of the charge): a compressed charge has a positive mean pressure (a flipped sign?)")
+                "of the charge): a charge under gravity is not in tension on the whole (a flipped sign?)")
     return None
 
 
@@ -207,7 +207,8 @@ def save_fields(fields_: Fields, path: str | Path, inputs_hash: str = "") -> Pat
 
 def load_fields(path: str | Path) -> Fields:
     """Read a fields.npz; ValueError naming the file and what is wrong (missing, empty,
-    truncated, corrupt, another format, a missing or misshaped key)."""
+    truncated, corrupt, another format, a missing or misshaped key, a value wrong in
+    content: see Fields)."""
     path = Path(path)
     data, _ = stage_file.read_npz(path, FILE_KIND, required=CONTRACT_KEYS)
     values = {}
