@@ -56,6 +56,7 @@ def load_kinematics(path):
     import dataclasses
 
     import numpy as np
+
     from hetmill.kinematics import KinematicsResult
 
     with np.load(path, allow_pickle=False) as data:

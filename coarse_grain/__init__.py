@@ -8,6 +8,7 @@ The file contract is in docs/coarse_grain.md and hetmill/common/fields.py;
 definitions in fields.py.
 """
 import hetmill.common  # noqa: F401  (chooses Numba's threading layer before the kernels load)
+
 from .fields import REQUIRED_COLUMNS, CoarseGrainParams, MillSlab, coarse_grain
 
 __all__ = ["REQUIRED_COLUMNS", "CoarseGrainParams", "MillSlab", "coarse_grain"]

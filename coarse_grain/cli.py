@@ -11,12 +11,12 @@ import sys
 import time
 from pathlib import Path
 
+from hetmill.common import stage_file
 from hetmill.common.dump import iter_frames
 from hetmill.common.fields import save_fields
+from hetmill.common.folder_lock import folder_lock
 from hetmill.common.progress import progress_bar
 from hetmill.common.provenance import code_version, parse_args_with_params, write_run_json
-from hetmill.common import stage_file
-from hetmill.common.folder_lock import folder_lock
 
 from .fields import REQUIRED_COLUMNS, CoarseGrainParams, MillSlab, coarse_grain, mask_mass_fraction
 from .netcdf_io import write_netcdf

@@ -4,11 +4,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import matplotlib
-
-from hetmill.common.plotting import plt
 import numpy as np
 
 from hetmill.common.fields import Fields
+from hetmill.common.plotting import plt
 
 ARROWS_ACROSS = 20  # quiver arrows across the mill diameter
 

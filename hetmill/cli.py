@@ -170,8 +170,8 @@ def _calibrate(args) -> int:
 
     from hetmill.api import load_kinematics
     from hetmill.common.provenance import read_params
-    from hetmill.scenes.lab_drum.run import calibrate
     from hetmill.scenes.lab_drum.params import load_scene_config, read_lab_drum_params
+    from hetmill.scenes.lab_drum.run import calibrate
 
     if (args.config is None) == (args.params is None):
         raise ValueError("give either a config file or --params (not both)")

@@ -17,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
+from hetmill.common import stage_file
 from hetmill.common.dump import iter_frames
 from hetmill.common.progress import progress_bar
-from hetmill.common import stage_file
 
 from .parameters import MillParameters
 from .power import dem_power, power_comparison

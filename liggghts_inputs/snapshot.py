@@ -5,12 +5,12 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from hetmill.common.plotting import plt
 import numpy as np
 from matplotlib.collections import PatchCollection
 from matplotlib.patches import Circle, Polygon
 
 from hetmill.common.dump import iter_frames
+from hetmill.common.plotting import plt
 
 from .geometry import shell_polygon
 from .parameters import MillParameters

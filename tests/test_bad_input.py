@@ -21,16 +21,16 @@ import pytest
 import yaml
 
 from coarse_grain.cli import main as coarse_grain_cli
+from hetmill.cli import main as hetmill_cli
+from hetmill.common import stage_file
 from hetmill.common.dump import iter_frames, write_dump
 from hetmill.common.fields import save_fields
-from hetmill.cli import main as hetmill_cli
+from hetmill.common.folder_lock import folder_lock
 from hetmill.kinematics.__main__ import main as kinematics_cli
 from hetmill.kinematics.drum import rigid_rotation_fields
 from hetmill.model.config import MillConfig
 from hetmill.model.solver import MillSolver, memory_estimate_bytes, run_mill
 from liggghts_inputs.__main__ import main as liggghts_cli
-from hetmill.common import stage_file
-from hetmill.common.folder_lock import folder_lock
 from tests.conftest import synthetic_mill_kinematics
 from tests.test_fields_rule import fake_dem_run
 

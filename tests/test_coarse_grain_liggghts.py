@@ -12,10 +12,10 @@ import pytest
 import yaml
 
 from coarse_grain import CoarseGrainParams, coarse_grain
-from hetmill.common.dump import iter_frames
-from hetmill.common.fields import load_fields
 from coarse_grain.cli import read_summary, run, sampling_timesteps
 from coarse_grain.fields import REQUIRED_COLUMNS, MillSlab
+from hetmill.common.dump import iter_frames
+from hetmill.common.fields import load_fields
 from liggghts_inputs import MillParameters, prepare_run_folder, run_liggghts
 
 pytestmark = pytest.mark.liggghts

@@ -12,10 +12,9 @@ import numpy as np
 import pytest
 
 from coarse_grain import CoarseGrainParams, MillSlab, coarse_grain
-from hetmill.common.dump import Frame
-from hetmill.common.fields import UNITS
-from hetmill.common.dump import STRESS_COLUMNS
 from coarse_grain.vtk_io import write_vti
+from hetmill.common.dump import STRESS_COLUMNS, Frame
+from hetmill.common.fields import UNITS
 
 PVBATCH = shutil.which("pvbatch")
 
@@ -87,10 +86,10 @@ print(json.dumps({"cells": data.GetNumberOfCells(),
 def test_paraview_reads_the_mill_d50_field(mill_kinematics, tmp_path):
     """The mill's d50_field.vtp (one Voronoi polygon per material point, d50 at every output
     revolution as cell data, mm) as ParaView reads it."""
-    from hetmill.scenes.mill.output import write_d50_field
-    from hetmill.model.screening import row_medians
     from hetmill.model.config import MillConfig
+    from hetmill.model.screening import row_medians
     from hetmill.model.solver import run_mill
+    from hetmill.scenes.mill.output import write_d50_field
 
     result = run_mill(mill_kinematics, MillConfig(M=8, revolutions=1, output_revolutions=(0, 1)), progress=False)
     vtp, _ = write_d50_field(result, tmp_path)

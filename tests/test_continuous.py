@@ -3,9 +3,9 @@ mass balance, steady state, residence time, determinism and checkpoints."""
 import numpy as np
 import pytest
 
+from hetmill.model.config import MillConfig
 from hetmill.model.continuous import _select_discharge
 from hetmill.model.rng import step_key
-from hetmill.model.config import MillConfig
 
 # synthetic mill: ω = 1 rad/s (9.549 rpm), 40 steps a revolution; 1 t of charge at 190 t/h
 from hetmill.model.solver import AGE_ROW, run_mill

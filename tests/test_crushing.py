@@ -5,8 +5,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from hetmill.model.mechanisms.crushing import (DAMAGE, IMPACT_FACTOR, LAWS, STRENGTH, CrushingParameters,
-                                         KineticCrushing, make_law)
+from hetmill.model.mechanisms.crushing import DAMAGE, IMPACT_FACTOR, LAWS, STRENGTH, CrushingParameters, KineticCrushing, make_law
 from hetmill.model.mechanisms.crushing.kernel import damage_increment
 
 P = CrushingParameters(model="quenched")

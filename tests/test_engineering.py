@@ -4,8 +4,15 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from hetmill.model.engineering import (operating_work_index, p_size_mm, percent_passing, rosin_rammler_fit,
-                                 sieve_table, specific_energy_kwh_t, sqrt2_sieves_mm)
+from hetmill.model.engineering import (
+    operating_work_index,
+    p_size_mm,
+    percent_passing,
+    rosin_rammler_fit,
+    sieve_table,
+    specific_energy_kwh_t,
+    sqrt2_sieves_mm,
+)
 from hetmill.model.screening import cdf
 
 

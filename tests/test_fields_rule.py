@@ -11,10 +11,10 @@ import pytest
 import yaml
 
 from coarse_grain.cli import fields_params
+from hetmill.common import stage_file
 from hetmill.common.dump import write_dump
 from hetmill.common.fields import load_fields
 from hetmill.common.provenance import params_hash
-from hetmill.common import stage_file
 
 REPO = Path(__file__).resolve().parents[1]
 SNAKEMAKE = Path(sys.executable).with_name("snakemake")

@@ -16,8 +16,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from hetmill.kinematics.drum import rigid_rotation_fields
 from hetmill.common.fields import save_fields
+from hetmill.kinematics.drum import rigid_rotation_fields
 from tests.conftest import synthetic_mill_kinematics
 from tests.test_fields_rule import fake_dem_run
 

@@ -13,12 +13,20 @@ import yaml
 from hetmill.cli import main
 from hetmill.kinematics.drum import DrumParameters, rolling_drum_fields
 from hetmill.kinematics.pipeline import run_kinematics
-from hetmill.scenes.lab_drum.output import write_run
-from hetmill.scenes.lab_drum.run import (BracketError, LabDrumConfig, bisect_log, initial_arrays, lacey_index,
-                               revolutions_to_fraction, run_lab_drum, sample_ids)
-from hetmill.scenes.lab_drum.params import scene_config
 from hetmill.model.config import MillConfig
 from hetmill.model.solver import MillSolver
+from hetmill.scenes.lab_drum.output import write_run
+from hetmill.scenes.lab_drum.params import scene_config
+from hetmill.scenes.lab_drum.run import (
+    BracketError,
+    LabDrumConfig,
+    bisect_log,
+    initial_arrays,
+    lacey_index,
+    revolutions_to_fraction,
+    run_lab_drum,
+    sample_ids,
+)
 
 REPO = Path(__file__).resolve().parents[1]
 # Table 1 and Table 2 drums on coarse grids: a few hundred points, seconds per run

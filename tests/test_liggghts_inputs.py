@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 import yaml
 
-from liggghts_inputs import LiggghtsError, MillParameters, critical_speed_rpm, prepare_run_folder, run_liggghts
 from hetmill.common.dump import iter_frames as read_frames
+from liggghts_inputs import LiggghtsError, MillParameters, critical_speed_rpm, prepare_run_folder, run_liggghts
 from liggghts_inputs.geometry import extrude_triangles, polygon_area, shell_polygon
 from liggghts_inputs.prepare import DUMP_RELATIVE, LOG_NAME, render_input, run_folder_name
 from liggghts_inputs.runner import check_run, parse_log

@@ -11,3 +11,15 @@ def test_ruff_finds_nothing():
     done = subprocess.run([str(ruff), "check", "--no-cache", "--output-format", "concise", str(REPO)],
                           capture_output=True, text=True)
     assert done.returncode == 0, done.stdout + done.stderr
+
+
+def test_imports_are_sorted_and_none_is_excused_from_the_top():
+    """Import sorting is one of the rules, and no module needs `noqa: E402` (the matplotlib
+    backend is set once, in hetmill.common.plotting, not between imports)."""
+    import tomllib
+
+    rules = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["ruff"]["lint"]["select"]
+    assert "I" in rules
+    tracked = subprocess.run(["git", "ls-files", "*.py"], cwd=REPO, capture_output=True, text=True, check=True)
+    excused = [name for name in tracked.stdout.split() if "noqa: E402" in (REPO / name).read_text()]
+    assert not excused, excused

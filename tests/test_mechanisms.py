@@ -3,13 +3,12 @@
 carried row, and changes nothing else; a crushing law is one registration line too."""
 import numpy as np
 import pytest
+from exposure_mechanism import Exposure
 
 from hetmill.model.config import MillConfig
 from hetmill.model.mechanisms import registry
 from hetmill.model.mechanisms.crushing import LAWS, LawShape, register_law
 from hetmill.model.solver import MillSolver, run_mill
-
-from exposure_mechanism import Exposure
 
 CONFIG = dict(M=8, revolutions=1.0, output_revolutions=(0, 1), n_tracers=4)
 

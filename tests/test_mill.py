@@ -9,9 +9,9 @@ import yaml
 
 from hetmill.cli import main
 from hetmill.common.graph import CellGraph
+from hetmill.model.config import MillConfig, resolve_run
 from hetmill.model.mechanisms.swaps import PairScheme, SwapInputs
 from hetmill.model.screening import cdf, d50, pass_probability
-from hetmill.model.config import MillConfig, resolve_run
 from hetmill.model.solver import MillSolver, run_mill
 from hetmill.model.state import MillState
 

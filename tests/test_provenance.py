@@ -1,5 +1,6 @@
-from hetmill.common.provenance import params_hash, write_run_json
 import json
+
+from hetmill.common.provenance import params_hash, write_run_json
 
 
 def test_hash_ignores_key_order_and_sees_values(tmp_path):

@@ -16,13 +16,13 @@ import pytest
 import yaml
 
 from coarse_grain.fields import CoarseGrainParams
-from hetmill.kinematics.drum import DrumParameters
-from hetmill.scenes.lab_drum.run import LabDrumConfig
-from hetmill.model.mechanisms.crushing import CrushingParameters
-from hetmill.scenes.lab_drum.params import SHARED_KEYS, WORKFLOW_KEYS
 from hetmill.common.parameters import param
+from hetmill.kinematics.drum import DrumParameters
 from hetmill.model.config import MillConfig
+from hetmill.model.mechanisms.crushing import CrushingParameters
 from hetmill.model.schema import SCHEMA_PATH, generated_block, mill_solver_keys, with_generated_block
+from hetmill.scenes.lab_drum.params import SHARED_KEYS, WORKFLOW_KEYS
+from hetmill.scenes.lab_drum.run import LabDrumConfig
 
 REPO = Path(__file__).resolve().parents[1]
 SCHEMA = yaml.safe_load((REPO / "workflow" / "schemas" / "config.schema.yaml").read_text())

@@ -7,10 +7,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hetmill.model.mechanisms.mixing import Diffusivity
-from hetmill.model.mechanisms.swaps import SwapInputs, make_scheme
 from hetmill.model.config import MillConfig
 from hetmill.model.history import _tracer_slots
+from hetmill.model.mechanisms.mixing import Diffusivity
+from hetmill.model.mechanisms.swaps import SwapInputs, make_scheme
 from hetmill.model.solver import MillSolver
 from hetmill.model.state import MillState
 from hetmill.scenes.warmup import lattice_kinematics

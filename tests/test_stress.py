@@ -16,16 +16,17 @@ from pathlib import Path
 import numba
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from hetmill.common.graph import CellGraph
-from hetmill.common.fields import GRID_ARRAYS, load_fields
-from hetmill.kinematics.drum import rigid_rotation_fields
-from hetmill.scenes.validation.lattices import structured_lattice, voronoi_lattice
-from hetmill.model.mechanisms.swaps import PairScheme, PaperScheme, SwapInputs, make_scheme
-from hetmill.model.config import MillConfig
-from hetmill.model.solver import MillSolver, run_mill
 from hetmill.common import stage_file
+from hetmill.common.fields import GRID_ARRAYS, load_fields
+from hetmill.common.graph import CellGraph
+from hetmill.kinematics.drum import rigid_rotation_fields
+from hetmill.model.config import MillConfig
+from hetmill.model.mechanisms.swaps import PairScheme, PaperScheme, SwapInputs, make_scheme
+from hetmill.model.solver import MillSolver, run_mill
+from hetmill.scenes.validation.lattices import structured_lattice, voronoi_lattice
 from tests.conftest import synthetic_mill_kinematics
 
 REPO = Path(__file__).resolve().parents[1]

@@ -2,11 +2,12 @@
 import numba
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from hetmill.common.graph import CellGraph
-from hetmill.scenes.validation.lattices import structured_lattice, voronoi_lattice
 from hetmill.model.mechanisms.swaps import PairScheme, PaperScheme, SwapInputs, make_scheme
+from hetmill.scenes.validation.lattices import structured_lattice, voronoi_lattice
 
 RHO_B = 1500.0
 

@@ -7,8 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from hetmill.scenes.validation.run import (ValidationConfig, mixing_exact_fraction, mixing_t95, run_validation,
-                                segregation_exact_fraction)
+from hetmill.scenes.validation.run import ValidationConfig, mixing_exact_fraction, mixing_t95, run_validation, segregation_exact_fraction
 
 H, Q = 0.1, 1.0 / 1500.0
 

@@ -21,9 +21,9 @@ import time
 import numpy as np
 import pandas as pd
 
-from benchmarks.common import OUT, KINEMATICS_HELP, ag_kinematics, load_kinematics
-from hetmill.model.mechanisms.crushing.kernel import DAMAGE, IMPACT_FACTOR, STRENGTH
+from benchmarks.common import KINEMATICS_HELP, OUT, ag_kinematics, load_kinematics
 from hetmill.model.config import MillConfig
+from hetmill.model.mechanisms.crushing.kernel import DAMAGE, IMPACT_FACTOR, STRENGTH
 from hetmill.model.solver import AGE_ROW, run_mill
 
 BASE = dict(M=10, operation="continuous", throughput_t_per_h=600.0, speed_rpm=13.5, charge_mass_t=10.5,

@@ -87,10 +87,10 @@ def one_run(kinematics_path, key):
     numba.set_num_threads(1)  # one thread per run: --jobs runs share the cores
 
     from hetmill.kinematics import KinematicsResult
-    from hetmill.scenes.mill.output import summary
-    from hetmill.model.screening import pass_probability, weighted_quantile
     from hetmill.model.config import MillConfig
+    from hetmill.model.screening import pass_probability, weighted_quantile
     from hetmill.model.solver import run_mill
+    from hetmill.scenes.mill.output import summary
 
     kin = KinematicsResult.load(kinematics_path)
     segregation, mixing = MECHANISMS[key["mechanisms"]]
@@ -130,8 +130,8 @@ def cost(kinematics_path, repeats=3, revolutions=1.0):
     import pandas as pd
 
     from hetmill.kinematics import KinematicsResult
-    from hetmill.model.mechanisms.crushing import LAWS
     from hetmill.model.config import MillConfig
+    from hetmill.model.mechanisms.crushing import LAWS
     from hetmill.model.solver import run_mill
 
     numba.set_num_threads(1)
@@ -238,8 +238,9 @@ def markdown(summary) -> str:
 
 
 def plot(table, path):
-    from hetmill.common.plotting import plt
     import pandas as pd
+
+    from hetmill.common.plotting import plt
 
     frame = pd.read_csv(table)
     frame = frame[(frame.M == 100)]

@@ -28,10 +28,10 @@ import pandas as pd
 from benchmarks.common import OUT, ag_file, cpu_and_wall, load_average, pyplot
 from hetmill.common.fields import load_fields
 from hetmill.kinematics import KinematicsResult, run_kinematics
-from hetmill.scenes.mill.output import SIZE_GRID_M
-from hetmill.model.screening import cdf, d50
 from hetmill.model.config import MillConfig
+from hetmill.model.screening import cdf, d50
 from hetmill.model.solver import run_mill
+from hetmill.scenes.mill.output import SIZE_GRID_M
 
 TABLE = OUT / "mill_pareto.csv"
 SERIES = {  # name: (values, reference, (M, n_streamlines, steps_per_revolution) of a value)

@@ -12,10 +12,10 @@ Writes benchmarks/results/mill_scaling.csv (exponents) and mill_scaling.png.
 """
 from __future__ import annotations
 
+import argparse
+
 import numpy as np
 import pandas as pd
-
-import argparse
 
 from benchmarks.common import OUT, pyplot
 

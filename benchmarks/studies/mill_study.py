@@ -21,10 +21,10 @@ import pandas as pd
 from benchmarks.common import OUT, pyplot
 from hetmill.common.fields import load_fields
 from hetmill.kinematics import KinematicsResult, run_kinematics
-from hetmill.scenes.mill.output import SIZE_GRID_M, summary
-from hetmill.model.screening import cdf
 from hetmill.model.config import MillConfig
+from hetmill.model.screening import cdf
 from hetmill.model.solver import run_mill
+from hetmill.scenes.mill.output import SIZE_GRID_M, summary
 
 TABLE = OUT / "mill_study.csv"
 MECHANISMS = {"crush": (True, False, False), "crush+mix": (True, False, True),

@@ -3,7 +3,8 @@ fields stage (coarse_grain) writes and the kinematics stage reads (fields.npz,
 docs/coarse_grain.md). The analytic drum fields (hetmill.kinematics.drum) obey it too."""
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields as dataclass_fields
+from dataclasses import dataclass, field
+from dataclasses import fields as dataclass_fields
 from pathlib import Path
 
 import numpy as np

@@ -15,11 +15,11 @@ import argparse
 import sys
 from pathlib import Path
 
+from hetmill.common import stage_file
 from hetmill.common.fields import load_fields, save_fields
+from hetmill.common.folder_lock import folder_lock
 from hetmill.common.progress import progress_bar
 from hetmill.common.provenance import parse_args_with_params, write_run_json
-from hetmill.common import stage_file
-from hetmill.common.folder_lock import folder_lock
 
 from .drum import DrumParameters, rolling_drum_fields
 from .output import write_outputs

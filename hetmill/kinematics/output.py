@@ -8,13 +8,13 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from hetmill.common.plotting import plt
 import numpy as np
 import vtk
 from matplotlib.collections import PolyCollection
 from vtk.util.numpy_support import numpy_to_vtk, numpy_to_vtkIdTypeArray
 
 from hetmill.common.fields import Fields
+from hetmill.common.plotting import plt
 
 from .pipeline import KinematicsResult
 

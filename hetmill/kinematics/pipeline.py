@@ -14,9 +14,9 @@ import scipy.ndimage as ndi
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
+from hetmill.common import stage_file
 from hetmill.common.fields import NON_NEGATIVE, Fields, first_index, tensile_mean_pressure
 from hetmill.common.graph import CellGraph
-from hetmill.common import stage_file
 
 from .material_points import MIN_POINTS_PER_LOOP, place_points
 from .sampling import GridSampler

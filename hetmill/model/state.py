@@ -19,11 +19,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-
 from numba import njit, prange
 
-from hetmill.model.rng import STREAM_INIT, step_key, uniform
 from hetmill.common import stage_file
+from hetmill.model.rng import STREAM_INIT, step_key, uniform
 
 CHECKPOINT_KIND = "mill checkpoint"  # its format record's kind (hetmill.common.stage_file)
 

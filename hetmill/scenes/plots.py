@@ -2,11 +2,11 @@
 drawing the scenes share (the mill's and the lab drums' cell maps)."""
 from __future__ import annotations
 
-from hetmill.common.plotting import plt
 import numpy as np
 import pandas as pd
 from matplotlib.collections import PolyCollection
 
+from hetmill.common.plotting import plt
 from hetmill.kinematics.output import ring_vertices
 
 

@@ -18,9 +18,9 @@ import time
 import numpy as np
 
 from hetmill.kinematics.pipeline import KinematicsResult
-from hetmill.scenes.validation.lattices import structured_lattice
 from hetmill.model.config import MillConfig
 from hetmill.model.solver import run_mill
+from hetmill.scenes.validation.lattices import structured_lattice
 
 FIELDS = ("rho_b", "fluctuating_velocity", "grad_pk_x", "grad_pk_y", "shear_rate", "pressure")
 

@@ -7,11 +7,11 @@ import json
 from dataclasses import asdict
 from pathlib import Path
 
-from hetmill.common.plotting import plt
 import numpy as np
 import pandas as pd
 from matplotlib.colors import LinearSegmentedColormap
 
+from hetmill.common.plotting import plt
 from hetmill.kinematics.output import add_cell_data, ring_polydata, write_polydata
 from hetmill.kinematics.pipeline import KinematicsResult
 from hetmill.scenes.lab_drum.run import LabDrumResult, jsonable, revolutions_to_fraction

@@ -5,10 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import matplotlib
-
-from hetmill.common.plotting import plt
 import numpy as np
 import pandas as pd
+
+from hetmill.common.plotting import plt
 
 SPREAD_COLUMNS = ("p80_mm", "p50_mm", "holdup_p80_mm", "specific_energy_kwh_t", "operating_work_index_kwh_t",
                   "residence_time_mean_s")

@@ -10,12 +10,12 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from hetmill.common.plotting import plt
 import numpy as np
 import pandas as pd
 
-from hetmill.model.engineering import engineering_summary, percent_passing, rosin_rammler_passing_pct, sieve_table, sqrt2_sieves_mm
+from hetmill.common.plotting import plt
 from hetmill.kinematics.output import add_cell_data, add_field_data, ring_polydata, write_polydata
+from hetmill.model.engineering import engineering_summary, percent_passing, rosin_rammler_passing_pct, sieve_table, sqrt2_sieves_mm
 from hetmill.model.mechanisms.segregation import point_size_statistics, segregation_drift
 from hetmill.model.screening import cdf, d50, pass_probability, row_medians
 from hetmill.model.solver import MillResult

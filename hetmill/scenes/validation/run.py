@@ -13,10 +13,10 @@ from pathlib import Path
 import numpy as np
 
 from hetmill.common.graph import CellGraph
-from hetmill.scenes.validation.lattices import structured_lattice, voronoi_lattice
-from hetmill.model.mechanisms.swaps import SCHEMES, SwapInputs, make_scheme
 from hetmill.common.progress import progress_bar
 from hetmill.common.provenance import write_run_json
+from hetmill.model.mechanisms.swaps import SCHEMES, SwapInputs, make_scheme
+from hetmill.scenes.validation.lattices import structured_lattice, voronoi_lattice
 
 MECHANISMS = ("segregation", "mixing")
 LATTICES = ("structured", "unstructured")

@@ -26,10 +26,9 @@ from __future__ import annotations
 import numpy as np
 
 from hetmill.model.mechanisms.base import Mechanism
+from hetmill.model.mechanisms.crushing.kernel import DAMAGE, IMPACT_FACTOR, STRENGTH, crush_step, draw_properties, law_constants
 from hetmill.model.mechanisms.crushing.laws import DEFAULT_MODEL, LAWS, LawShape, register_law
 from hetmill.model.mechanisms.crushing.parameters import CrushingParameters
-from hetmill.model.mechanisms.crushing.kernel import (DAMAGE, IMPACT_FACTOR, STRENGTH, crush_step,
-                                                      draw_properties, law_constants)
 from hetmill.model.rng import STREAM_CRUSH, STREAM_INIT_PROPERTIES, step_key
 
 

@@ -15,10 +15,16 @@ import numpy as np
 from numba import njit, prange
 
 from hetmill.common.graph import CellGraph, edge_activation, edge_classes
-from hetmill.model.mechanisms.segregation import (face_harmonic_mean, point_size_statistics, row_harmonic_span,
-                                                  segregation_drift)
-from hetmill.model.mechanisms.swaps.common import (MAX_SUBSTEPS, DiffusivityAtPoints, StepReport, SwapInputs, SwapScheme,
-                                             check_state, check_substeps)
+from hetmill.model.mechanisms.segregation import face_harmonic_mean, point_size_statistics, row_harmonic_span, segregation_drift
+from hetmill.model.mechanisms.swaps.common import (
+    MAX_SUBSTEPS,
+    DiffusivityAtPoints,
+    StepReport,
+    SwapInputs,
+    SwapScheme,
+    check_state,
+    check_substeps,
+)
 from hetmill.model.rng import STREAM_PERMUTATION, STREAM_SWAP, mix64, step_key, uniform
 
 # The kernels compile with error_model="numpy": a float division is then one instruction,

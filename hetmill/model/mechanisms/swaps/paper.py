@@ -8,10 +8,17 @@ from numba import njit, prange
 
 from hetmill.common.graph import CellGraph
 from hetmill.model.mechanisms.segregation import face_harmonic_mean, row_harmonic_span, segregation_drift
-from hetmill.model.mechanisms.swaps.common import (MAX_SUBSTEPS, DiffusivityAtPoints, StepReport, SwapInputs, SwapScheme,
-                                             check_state, check_substeps, swap_cells)
+from hetmill.model.mechanisms.swaps.common import (
+    MAX_SUBSTEPS,
+    DiffusivityAtPoints,
+    StepReport,
+    SwapInputs,
+    SwapScheme,
+    check_state,
+    check_substeps,
+    swap_cells,
+)
 from hetmill.model.rng import STREAM_LATE_PARTNER, STREAM_LATE_SWAP, STREAM_PARTNER, STREAM_SWAP, mix64, step_key, uniform
-
 
 
 @njit(inline="always", cache=True)
