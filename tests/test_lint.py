@@ -21,5 +21,6 @@ def test_imports_are_sorted_and_none_is_excused_from_the_top():
     rules = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["ruff"]["lint"]["select"]
     assert "I" in rules
     tracked = subprocess.run(["git", "ls-files", "*.py"], cwd=REPO, capture_output=True, text=True, check=True)
-    excused = [name for name in tracked.stdout.split() if "noqa: E402" in (REPO / name).read_text()]
+    marker = "noqa: " + "E402"  # spelled in two parts, so this file does not match itself
+    excused = [name for name in tracked.stdout.split() if marker in (REPO / name).read_text()]
     assert not excused, excused
