@@ -14,7 +14,7 @@ def test_ruff_finds_nothing():
 
 
 def test_imports_are_sorted_and_none_is_excused_from_the_top():
-    """Import sorting is one of the rules, and no module needs `noqa: E402` (the matplotlib
+    """Import sorting is one of the rules, and no module excuses an import from the top (E402: the matplotlib
     backend is set once, in hetmill.common.plotting, not between imports)."""
     import tomllib
 
