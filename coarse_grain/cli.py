@@ -14,6 +14,7 @@ from pathlib import Path
 from hetmill.common import stage_file
 from hetmill.common.dump import iter_frames
 from hetmill.common.fields import save_fields
+from hetmill.common.fields_vtk import write_vti
 from hetmill.common.folder_lock import folder_lock
 from hetmill.common.progress import progress_bar
 from hetmill.common.provenance import code_version, parse_args_with_params, write_run_json
@@ -21,7 +22,6 @@ from hetmill.common.provenance import code_version, parse_args_with_params, writ
 from .fields import REQUIRED_COLUMNS, CoarseGrainParams, MillSlab, coarse_grain, mask_mass_fraction
 from .netcdf_io import write_netcdf
 from .plots import plot_maps
-from .vtk_io import write_vti
 
 log = logging.getLogger("coarse_grain")
 

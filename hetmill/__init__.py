@@ -6,14 +6,17 @@ LabDrumConfig, run_lab_drum, LabDrumRun.
 """
 from hetmill import common  # noqa: F401  (chooses Numba's threading layer before any kernel loads)
 
-__all__ = ["LabDrumConfig", "LabDrumRun", "MillConfig", "MillRun", "load_kinematics", "run_lab_drum", "run_mill"]
+# each public name and the module of hetmill.api that defines it
+_API = {"load_kinematics": "kinematics", "MillConfig": "mill", "MillRun": "mill", "run_mill": "mill",
+        "LabDrumConfig": "lab_drum", "LabDrumRun": "lab_drum", "run_lab_drum": "lab_drum"}
+__all__ = sorted(_API)
 
 
 def __getattr__(name: str):
-    if name in __all__:
-        from hetmill import api
+    if name in _API:
+        import importlib
 
-        return getattr(api, name)
+        return getattr(importlib.import_module(f"hetmill.api.{_API[name]}"), name)
     raise AttributeError(f"module 'hetmill' has no attribute {name!r}")
 
 

@@ -52,7 +52,7 @@ def _validation_summary(args) -> int:
 def _mill(args) -> int:
     from pathlib import Path
 
-    from hetmill.api import MillConfig, run_mill
+    from hetmill.api.mill import MillConfig, run_mill
     from hetmill.scenes.mill.params import read_run_params, run_kinematics_file
 
     if (args.config is None) == (args.params is None):
@@ -114,7 +114,7 @@ def _gallery(args) -> int:
 def _lab_drum(args) -> int:
     from dataclasses import replace
 
-    from hetmill.api import run_lab_drum
+    from hetmill.api.lab_drum import run_lab_drum
     from hetmill.scenes.lab_drum.params import load_scene_config, read_lab_drum_params
 
     overrides = {k: v for k, v in dict(M=args.M, seed=args.seed, mixing_l=args.mixing_l, c0_per_s=args.c0,
@@ -150,7 +150,7 @@ def _lab_summary(args) -> int:
 def _lab_sweep(args) -> int:
     import json
 
-    from hetmill.api import load_kinematics
+    from hetmill.api.kinematics import load_kinematics
     from hetmill.scenes.lab_drum.output import sweep_summary
 
     groups = {}
@@ -168,7 +168,7 @@ def _calibrate(args) -> int:
     import json
     from dataclasses import replace
 
-    from hetmill.api import load_kinematics
+    from hetmill.api.kinematics import load_kinematics
     from hetmill.common.provenance import read_params
     from hetmill.scenes.lab_drum.params import load_scene_config, read_lab_drum_params
     from hetmill.scenes.lab_drum.run import calibrate

@@ -25,7 +25,7 @@ SPEED_RPM = 60 / (2 * np.pi)  # the synthetic mill's 1 rad/s
 
 def test_import_hetmill_loads_the_api_only_when_used():
     probe = ("import sys, hetmill; assert 'hetmill.api' not in sys.modules and 'hetmill.model.solver' not in "
-             "sys.modules; hetmill.MillConfig; assert 'hetmill.api' in sys.modules; print(sorted(hetmill.__all__))")
+             "sys.modules; hetmill.MillConfig; assert 'hetmill.api.mill' in sys.modules; print(sorted(hetmill.__all__))")
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     assert "run_mill" in done.stdout

@@ -15,10 +15,10 @@ from coarse_grain import CoarseGrainParams, MillSlab, coarse_grain
 from coarse_grain.cli import main
 from coarse_grain.fields import charge_mask
 from coarse_grain.kernel import Accumulator, Grid
-from coarse_grain.vtk_io import read_vti
 from hetmill.common import stage_file
 from hetmill.common.dump import STRESS_COLUMNS, Frame, iter_frames, write_dump
 from hetmill.common.fields import CONTRACT_KEYS, UNITS, load_fields, save_fields
+from hetmill.common.fields_vtk import read_vti
 
 RADIUS = 0.5  # m, mill radius
 DIAMETER = 0.02  # m, particle diameter = lattice spacing (simple cubic packing)

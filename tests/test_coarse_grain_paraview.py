@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from coarse_grain import CoarseGrainParams, MillSlab, coarse_grain
-from coarse_grain.vtk_io import write_vti
 from hetmill.common.dump import STRESS_COLUMNS, Frame
 from hetmill.common.fields import UNITS
+from hetmill.common.fields_vtk import write_vti
 
 PVBATCH = shutil.which("pvbatch")
 

@@ -106,6 +106,19 @@ def test_each_stage_hashes_the_files_it_runs():
     """The LIGGGHTS input template is part of the DEM's code (a data file beside its modules)."""
     assert REPO / "liggghts_inputs" / "in.mill.template" in source_closure("liggghts_inputs.__main__")
     assert REPO / "coarse_grain" / "kernel.py" not in source_closure("liggghts_inputs.__main__")
-    assert REPO / "hetmill" / "mechanisms" / "crushing" / "kernel.py" not in source_closure("hetmill.kinematics.__main__")
-    assert REPO / "hetmill" / "mechanisms" / "crushing" / "kernel.py" in source_closure("hetmill.model.solver")
+    assert REPO / "hetmill" / "model" / "mechanisms" / "crushing" / "kernel.py" not in source_closure("hetmill.kinematics.__main__")
+    assert REPO / "hetmill" / "model" / "mechanisms" / "crushing" / "kernel.py" in source_closure("hetmill.model.solver")
     assert code_version("coarse_grain.cli") != code_version("hetmill.kinematics.__main__")
+
+
+def test_a_scene_s_code_version_holds_no_other_scene():
+    """The mill's code is not the lab drum's, and neither reaches the DEM or the fields stage."""
+    mill = set(source_closure("hetmill.api.mill", "hetmill.scenes.mill.params", "hetmill.model.solver",
+                              "hetmill.scenes.mill.output"))
+    lab = set(source_closure("hetmill.api.lab_drum", "hetmill.scenes.lab_drum.params", "hetmill.scenes.lab_drum.run",
+                             "hetmill.scenes.lab_drum.output"))
+    assert REPO / "hetmill" / "scenes" / "lab_drum" / "run.py" not in mill
+    assert REPO / "hetmill" / "scenes" / "mill" / "output.py" not in lab
+    for closure in (mill, lab, set(source_closure("hetmill.kinematics.__main__"))):
+        assert not any(p.is_relative_to(REPO / "coarse_grain") or p.is_relative_to(REPO / "liggghts_inputs")
+                       for p in closure)

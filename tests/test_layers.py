@@ -21,11 +21,11 @@ LAYERS = [
     ("kinematics", ("hetmill.kinematics",)),
     ("model", ("hetmill.model",)),
     ("scenes", ("hetmill.scenes",)),
-    ("interfaces", ()),
+    ("interfaces", ("hetmill.api",)),
 ]
-# The interfaces are modules, not a folder: each package's command line, and hetmill's
+# Besides the API folder, the interfaces are modules: each package's command line, and hetmill's
 # top-level package with the public Python API it exports (hetmill.api).
-INTERFACES = ("hetmill", "hetmill.api", "hetmill.cli", "hetmill.__main__", "liggghts_inputs.__main__",
+INTERFACES = ("hetmill", "hetmill.cli", "hetmill.__main__", "liggghts_inputs.__main__",
               "coarse_grain.__main__", "coarse_grain.cli", "hetmill.kinematics.__main__")
 
 

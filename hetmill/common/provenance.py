@@ -97,14 +97,25 @@ def module_name(path: Path) -> str:
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
-def project_imports(path: Path, source: str | None = None) -> list[tuple[str, int]]:
+def _nodes(tree: ast.Module, lazy_exports: bool):
+    """Every node of the tree; without lazy_exports, not those of a module-level
+    `__getattr__` (PEP 562: its imports run only when a caller asks the module for one of
+    its lazy names, as hetmill's public API is exported)."""
+    for top in tree.body:
+        if not lazy_exports and isinstance(top, ast.FunctionDef) and top.name == "__getattr__":
+            continue
+        yield from ast.walk(top)
+
+
+def project_imports(path: Path, source: str | None = None, lazy_exports: bool = True) -> list[tuple[str, int]]:
     """(project module, line) of every import in a file, also those inside functions;
-    relative imports resolved, `from package import submodule` read as the submodule."""
+    relative imports resolved, `from package import submodule` read as the submodule.
+    lazy_exports=False leaves out the imports of a module-level __getattr__."""
     path = Path(path)
     module = module_name(path)
     package = module if path.name == "__init__.py" else module.rpartition(".")[0]
     found = []
-    for node in ast.walk(ast.parse(path.read_text() if source is None else source, str(path))):
+    for node in _nodes(ast.parse(path.read_text() if source is None else source, str(path)), lazy_exports):
         if isinstance(node, ast.Import):
             names = [alias.name for alias in node.names]
         elif isinstance(node, ast.ImportFrom):
@@ -124,7 +135,9 @@ def project_imports(path: Path, source: str | None = None) -> list[tuple[str, in
 def source_closure(*entry_modules: str) -> list[Path]:
     """Every project file that running the entry modules can load: their imports, and
     those imports' imports, with each package's __init__.py and the data files beside
-    the modules (the LIGGGHTS input template)."""
+    the modules (the LIGGGHTS input template). A package's lazy exports (hetmill's public
+    API) are not followed: every stage imports from the defining modules, and an entry that
+    runs through the API names hetmill.api itself."""
     seen, todo = set(), list(entry_modules)
     while todo:
         module = todo.pop()
@@ -134,7 +147,7 @@ def source_closure(*entry_modules: str) -> list[Path]:
             path = module_path(name)
             if path is not None and path not in seen:
                 seen.add(path)
-                todo += [m for m, _ in project_imports(path)]
+                todo += [m for m, _ in project_imports(path, lazy_exports=False)]
     data = {p for path in seen for p in path.parent.iterdir()
             if p.is_file() and p.suffix not in (".py", ".pyc") and not p.name.startswith(".")}
     return sorted(seen | data)

@@ -97,7 +97,7 @@ def write_multiblock(fields: Fields, out: Path, blocks: list[Path]) -> Path:
     here so the folder stands alone) and the given .vtp files, by relative path."""
     from xml.sax.saxutils import quoteattr
 
-    from coarse_grain.vtk_io import write_vti
+    from hetmill.common.fields_vtk import write_vti
 
     files = [write_vti(fields, out / "fields.vti")] + list(blocks)
     entries = [f'    <DataSet index="{k}" name={quoteattr(p.stem)} file={quoteattr(p.name)}/>'

@@ -216,8 +216,8 @@ def drop_benchmark_if_cached(rule_name):
 # liggghts_inputs.prepare.dem_params and coarse_grain.cli.fields_params.
 STAGE_CODE = {
     "kinematics": code_version("hetmill.kinematics.__main__"),
-    "mill": code_version("hetmill.api", "hetmill.scenes.mill.params", "hetmill.model.solver", "hetmill.scenes.mill.output"),
-    "lab_drum": code_version("hetmill.api", "hetmill.scenes.lab_drum.params", "hetmill.scenes.lab_drum.run",
+    "mill": code_version("hetmill.api.mill", "hetmill.scenes.mill.params", "hetmill.model.solver", "hetmill.scenes.mill.output"),
+    "lab_drum": code_version("hetmill.api.lab_drum", "hetmill.scenes.lab_drum.params", "hetmill.scenes.lab_drum.run",
                              "hetmill.scenes.lab_drum.output"),
     "validation": code_version("hetmill.scenes.validation.run", "hetmill.scenes.plots"),
 }

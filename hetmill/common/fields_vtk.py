@@ -1,4 +1,5 @@
-"""The fields as a VTK image (.vti) that ParaView opens.
+"""The field contract as a VTK image (.vti) that ParaView opens: written by the fields stage
+and, beside the streamlines, by the kinematics stage.
 
 Points are the cell centres (a 2-D image, one point layer at z = 0); every
 (ny, nx) field is a point-data array of its own name, the mean velocity is
