@@ -94,8 +94,8 @@ rule mill_group:
 for _run, _spec in MILL_RUNS.items():
     (PAPER_TARGETS if _spec.get("target") == "paper" else FINAL_TARGETS).append(f"{mill_folder(_run)}/summary.json")
 for _name in MILL_ENSEMBLES:
-    (PAPER_TARGETS if MILL_RUN_SPECS[_name].get("target") == "paper" else FINAL_TARGETS).append(
+    (PAPER_TARGETS if CONFIGURED_RUNS[_name].get("target") == "paper" else FINAL_TARGETS).append(
         f"{ensemble_folder(_name)}/ensemble.csv")
 for _name, _members in MILL_GROUPS.items():
-    paper = any(MILL_RUN_SPECS[r].get("target") == "paper" for r in _members)
+    paper = any(CONFIGURED_RUNS[r].get("target") == "paper" for r in _members)
     (PAPER_TARGETS if paper else FINAL_TARGETS).append(f"{group_folder(_name)}/comparison.csv")

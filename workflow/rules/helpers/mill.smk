@@ -4,10 +4,10 @@ from hetmill.model.config import MillConfig, resolve_run
 
 # `runs:` as written; a run with `seeds: [...]` is an ensemble of one member run per seed,
 # <run>_seed<s>. MILL_RUNS holds the single runs (members expanded) that the mill rules make.
-MILL_RUN_SPECS = config.get("runs", {}) or {}
+CONFIGURED_RUNS = config.get("runs", {}) or {}
 MILL_RUNS = {}
 MILL_ENSEMBLES = {}  # ensemble run -> its member runs
-for _name, _spec in MILL_RUN_SPECS.items():
+for _name, _spec in CONFIGURED_RUNS.items():
     if "seeds" in _spec:
         MILL_ENSEMBLES[_name] = [f"{_name}_seed{s}" for s in _spec["seeds"]]
         MILL_RUNS.update({f"{_name}_seed{s}": {**_spec, "seed": s} for s in _spec["seeds"]})
@@ -15,7 +15,7 @@ for _name, _spec in MILL_RUN_SPECS.items():
         MILL_RUNS[_name] = _spec
 # runs compared in one table and plot (the throughput sweep): `group` under a run
 MILL_GROUPS = {}
-for _name, _spec in MILL_RUN_SPECS.items():
+for _name, _spec in CONFIGURED_RUNS.items():
     if _spec.get("group"):
         MILL_GROUPS.setdefault(_spec["group"], []).append(_name)
 
