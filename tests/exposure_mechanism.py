@@ -25,7 +25,7 @@ class Exposure(Mechanism):
         radius = np.hypot(*kin.point_xy.T)
         return cls(radius > 0.5 * radius.max())
 
-    def initial_properties(self, sizes, rows) -> None:
+    def initial_properties(self, sizes, rows, seed) -> None:
         rows[0] = 0.0
 
     def advance(self, state, history) -> None:

@@ -22,10 +22,10 @@ leaves the mill (counted in the mass balance beside the product; in a plant it g
 pebble crusher). Without the key nothing changes.
 
 Feed. Each discharged cell is replaced by a fresh cell: log-uniform size in the feed range,
-quenched crushing properties drawn by the law, age row = the step it came in; the fresh
-cell then swaps places with a cell drawn uniformly from the whole charge. The section has
-no axis along the mill, so the charge is one well-mixed volume along it: new feed is
-anywhere in it, not at the grate (placed where the product left, fine feed would leave
+every mechanism's carried properties drawn afresh (the crushing law's quenched strengths),
+age row = the step it came in; the fresh cell then swaps places with a cell drawn uniformly
+from the whole charge. The section has no axis along the mill, so the charge is one
+well-mixed volume along it: new feed is anywhere in it, not at the grate (placed where the product left, fine feed would leave
 again at once).
 
 Steady state. At every whole revolution the hold-up's % passing on the √2 sieves and its
@@ -39,8 +39,6 @@ long before the ages (a run starts with every age 0; a well-mixed mill's mean ag
 steady by `max_revolutions` minus the window takes its window at the end and says so.
 """
 from __future__ import annotations
-
-import copy
 
 import numpy as np
 from numba import njit
@@ -129,10 +127,11 @@ class ContinuousOperation:
     """Discharge, feed, steady-state check and product window of one continuous run.
     Called by the run loop after every step; its arrays ride in the checkpoint."""
 
-    def __init__(self, config, kin, law, n_cells_total: int, max_steps: int, steps_per_revolution: float,
+    def __init__(self, config, kin, mechanisms, n_cells_total: int, max_steps: int, steps_per_revolution: float,
                  tracer_row: int, age_row: int):
         c = config
-        self.config, self.law = c, law
+        self.config = c
+        self.carrying = [m for m in mechanisms if m.n_rows]  # the mechanisms whose rows fresh cells need
         self.tracer_row, self.age_row = tracer_row, age_row
         self.dt = kin.dt
         self.steps_per_revolution = steps_per_revolution
@@ -157,7 +156,6 @@ class ContinuousOperation:
         n_max = int(np.ceil(self.cells_per_step)) + 1
         self._heap_key, self._heap_slot, self._heap_z = np.empty(n_max), np.empty(n_max, np.int64), np.empty(n_max, np.int64)
         self._fresh = np.empty((1, n_max))
-        self._feed_law = copy.copy(law) if law is not None else None
         capacity = int(np.ceil(self.cells_per_step * (self.window_steps + 1))) + 1
         # the record (checkpointed)
         self.fed = np.zeros(max_steps + 1, dtype=np.int64)          # cells fed in each step
@@ -206,12 +204,12 @@ class ContinuousOperation:
         fresh = self._fresh[:, :found]
         feed_sizes(fresh, key, np.log(c.feed_size_min_m), np.log(c.feed_size_max_m))
         state.sizes[slot, z] = fresh[0]
-        if self._feed_law is not None:
-            properties = np.zeros((self.law.n_rows, 1, found))
-            # quenched properties of this step's feed: the law's draw under a seed of its own
-            self._feed_law.seed = int(mix64(np.uint64(key)) >> np.uint64(1))
-            self._feed_law.initial_properties(fresh, properties)
-            state.carried[self.law.rows, slot, z] = properties[:, 0, :]
+        # each mechanism's properties of this step's feed, drawn under a seed of the step's own
+        feed_seed = int(mix64(np.uint64(key)) >> np.uint64(1))
+        for mechanism in self.carrying:
+            properties = np.zeros((mechanism.n_rows, 1, found))
+            mechanism.initial_properties(fresh, properties, feed_seed)
+            state.carried[mechanism.rows, slot, z] = properties[:, 0, :]
         state.carried[self.age_row, slot, z] = n
         # the feed lands anywhere in the charge, not where the product left: swap each fresh
         # cell with one drawn uniformly from the whole state (a permutation, no mass moves)

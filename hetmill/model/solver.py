@@ -36,7 +36,6 @@ from hetmill.model.checkpoint import checkpoint_arrays, resumed_history
 from hetmill.model.config import MillConfig
 from hetmill.model.continuous import ContinuousOperation
 from hetmill.model.history import MillHistory, TracerFollower, place_tracers
-from hetmill.model.mechanisms.crushing import KineticCrushing
 from hetmill.model.mechanisms.registry import MECHANISMS
 from hetmill.model.screening import d50, row_medians
 from hetmill.model.state import MillState
@@ -97,9 +96,8 @@ class MillSolver:
             row += mechanism.n_rows
         self.tracer_row = row
         self.colour_row = row + 1
-        self.law = next((m for m in self.mechanisms if isinstance(m, KineticCrushing)), None)
         self.tracers = TracerFollower(self.graph, config.n_tracers)
-        self.operation = (ContinuousOperation(config, kin, self.law, kin.point_xy.shape[0] * config.M, self.n_steps,
+        self.operation = (ContinuousOperation(config, kin, self.mechanisms, kin.point_xy.shape[0] * config.M, self.n_steps,
                                               self.steps_per_revolution, self.tracer_row, AGE_ROW) if continuous else None)
 
     def initial_state(self, sizes: np.ndarray | None = None, colours: np.ndarray | None = None) -> MillState:
@@ -117,7 +115,7 @@ class MillSolver:
                 raise ValueError(f"initial colours have shape {np.shape(colours)}; expected {state.sizes.shape}")
             state.carried[self.colour_row] = colours  # slot i sits at point i before the first step
         for mechanism in self.mechanisms:
-            mechanism.initial_properties(state.sizes, state.carried[mechanism.rows])
+            mechanism.initial_properties(state.sizes, state.carried[mechanism.rows], c.seed)
         state.carried[self.tracer_row] = -1.0
         if self.operation is not None:
             state.carried[AGE_ROW] = 0.0  # the initial charge came in at step 0

@@ -43,8 +43,10 @@ class Mechanism:
         """This mechanism for one run, or None when the config switches it off."""
         raise NotImplementedError
 
-    def initial_properties(self, sizes: np.ndarray, rows: np.ndarray) -> None:
-        """Fill `rows` (n_rows, N, M), this mechanism's carried rows, for cells of `sizes` (N, M) m."""
+    def initial_properties(self, sizes: np.ndarray, rows: np.ndarray, seed: int) -> None:
+        """Fill `rows` (n_rows, N, M), this mechanism's carried rows, for cells of `sizes` (N, M) m;
+        `seed` keys any draws (the run's seed for the initial charge, a seed of each step's own
+        for the fresh feed of continuous operation)."""
 
     def advance(self, state: MillState, history: MillHistory) -> None:
         """One step of Δt on `state` at its current positions (state.step is the step being taken)."""

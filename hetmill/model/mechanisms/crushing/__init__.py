@@ -70,10 +70,12 @@ class KineticCrushing(Mechanism):
         speed = np.take(self.fluctuating_velocity, state.point_of_slot(), out=self._slot_speed)
         history.breaks[state.step] = self.crush(state.sizes, state.carried[self.rows], speed, self.dt, state.step)
 
-    def initial_properties(self, sizes: np.ndarray, out: np.ndarray) -> None:
-        """Fill this law's rows of out (σ_c; ξ when quenched; D = 0 when damaging)."""
+    def initial_properties(self, sizes: np.ndarray, out: np.ndarray, seed: int | None = None) -> None:
+        """Fill this law's rows of out (σ_c; ξ when quenched; D = 0 when damaging), drawn under
+        `seed` (default: the law's own)."""
         p = self.p
-        draw_properties(sizes, out, step_key(self.seed, 0, STREAM_INIT_PROPERTIES), p.strength_reference,
+        key = step_key(self.seed if seed is None else seed, 0, STREAM_INIT_PROPERTIES)
+        draw_properties(sizes, out, key, p.strength_reference,
                         p.reference_size, p.strength_modulus, p.velocity_modulus, self.shape.quenched_xi,
                         self.shape.damage)
 
