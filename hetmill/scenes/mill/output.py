@@ -170,8 +170,9 @@ PERCENTILES = {"d10_mm": 10.0, "d50_mm": 50.0, "d80_mm": 80.0}
 
 def point_percentiles_mm(sizes_by_point: np.ndarray) -> dict:
     """d10, d50 and d80 of every point (row) of an (N, M) array of equal-mass cells, mm."""
-    values = {name: np.percentile(sizes_by_point, q, axis=1) * 1e3 for name, q in PERCENTILES.items()}
-    values["d50_mm"] = row_medians(sizes_by_point) * 1e3
+    values = {name: np.percentile(sizes_by_point, q, axis=1) * 1e3 for name, q in PERCENTILES.items()
+              if name != "d50_mm"}
+    values["d50_mm"] = row_medians(sizes_by_point) * 1e3  # the median of d50_field.vtp, computed one way
     return values
 
 
@@ -198,28 +199,29 @@ def d50_dataset(result: MillResult):
     return xr.Dataset(data, coords=coords, attrs={"M": result.config.M, "seed": result.config.seed})
 
 
-def write_d50_netcdf(result: MillResult, out: Path) -> Path:
-    """d50_field.nc: d50_dataset as NetCDF3 (xarray's scipy engine, no C library)."""
+def write_d50_netcdf(data, out: Path) -> Path:
+    """d50_field.nc: the d50_dataset as NetCDF3 (xarray's scipy engine, no C library)."""
     path = out / "d50_field.nc"
-    d50_dataset(result).to_netcdf(path, engine="scipy")
+    data.to_netcdf(path, engine="scipy")
     return path
 
 
 SERIES_FOLDER = "d50_field_series"
 
 
-def write_d50_series(result: MillResult, out: Path) -> Path:
-    """d50_field.pvd: a ParaView time series (time in s), one d50_field_series/rev_<k>.vtp per
-    output revolution with d10_mm, d50_mm and d80_mm as cell data (one Voronoi polygon per
-    point) and the revolution and the whole mill's d50 (mill_d50_mm) as field data."""
+def write_d50_series(result: MillResult, data, out: Path) -> Path:
+    """d50_field.pvd: a ParaView time series (time in s) of the d50_dataset `data`, one
+    d50_field_series/rev_<k>.vtp per output revolution with d10_mm, d50_mm and d80_mm as cell
+    data (one Voronoi polygon per point) and the revolution and the whole mill's d50
+    (mill_d50_mm) as field data."""
     from xml.sax.saxutils import quoteattr
 
-    data = d50_dataset(result)
     (out / SERIES_FOLDER).mkdir(exist_ok=True)
+    # one geometry for every step: each step's arrays replace the last's (same names)
+    poly = ring_polydata(result.kinematics.cell_xy, result.kinematics.cell_start, "polys", closed=False)
     entries = []
     for k in range(data.sizes["revolution"]):
         step = data.isel(revolution=k)
-        poly = ring_polydata(result.kinematics.cell_xy, result.kinematics.cell_start, "polys", closed=False)
         add_cell_data(poly, {name: step[name].values for name in PERCENTILES})
         add_field_data(poly, {"revolution": float(step.revolution), "mill_d50_mm": float(step.mill_d50_mm)})
         name = f"{SERIES_FOLDER}/rev_{k:03d}.vtp"
@@ -465,8 +467,9 @@ def write_outputs(result: MillResult, out: Path, wall_s: float | None = None, an
     out.mkdir(parents=True, exist_ok=True)
     write_psd(result, out)
     write_d50_field(result, out)
-    write_d50_netcdf(result, out)
-    write_d50_series(result, out)
+    percentiles = d50_dataset(result)
+    write_d50_netcdf(percentiles, out)
+    write_d50_series(result, percentiles, out)
     write_tracers(result, out)
     write_history(result, out)
     write_segregation_map(result, out)
