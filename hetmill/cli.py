@@ -50,8 +50,6 @@ def _validation_summary(args) -> int:
 
 
 def _mill(args) -> int:
-    from pathlib import Path
-
     from hetmill.api.mill import MillConfig, run_mill
     from hetmill.scenes.mill.params import read_run_params, run_kinematics_file
 

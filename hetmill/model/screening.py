@@ -6,7 +6,7 @@ cell count and d50 is the (weighted) median size.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, vectorize
+from numba import njit
 
 
 @njit(inline="always", cache=True)
@@ -15,16 +15,21 @@ def cell_pass_probability(size, aperture):
     return max(1.0 - size / aperture, 0.0) ** 2
 
 
-@vectorize(["float64(float64, float64)"], cache=True)
-def _pass_probabilities(size, aperture):
-    return cell_pass_probability(size, aperture)
+@njit(cache=True)
+def _pass_probabilities(sizes, aperture, out):
+    # compiled on first use, not at import: most processes that import screening never screen
+    for k in range(sizes.size):
+        out[k] = cell_pass_probability(sizes[k], aperture)
 
 
-def pass_probability(sizes, grate_size: float):
-    """cell_pass_probability (Eq. 20) of every size, with the aperture checked."""
+def pass_probability(sizes, grate_size: float) -> np.ndarray:
+    """cell_pass_probability (Eq. 20) of every size (an array of their shape), with the aperture checked."""
     if not grate_size > 0:
         raise ValueError(f"grate size must be positive (got {grate_size})")
-    return _pass_probabilities(np.asarray(sizes, dtype=np.float64), grate_size)
+    sizes = np.asarray(sizes, dtype=np.float64)
+    out = np.empty(sizes.size)
+    _pass_probabilities(np.ascontiguousarray(sizes).ravel(), float(grate_size), out)
+    return out.reshape(sizes.shape)
 
 
 def weighted_quantile(sizes, q: float, weights=None) -> float:
