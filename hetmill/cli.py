@@ -39,7 +39,7 @@ def _validate(args) -> int:
 def _validation_summary(args) -> int:
     import pandas as pd
 
-    from hetmill.scenes.plots import error_against_M_plot
+    from hetmill.scenes.validation.plots import error_against_M_plot
 
     table = pd.concat([pd.read_csv(path) for path in args.errors], ignore_index=True)
     table = table.sort_values(["mechanism", "lattice", "scheme", "M", "seed"])

@@ -117,8 +117,12 @@ def test_a_scene_s_code_version_holds_no_other_scene():
                               "hetmill.scenes.mill.output"))
     lab = set(source_closure("hetmill.api.lab_drum", "hetmill.scenes.lab_drum.params", "hetmill.scenes.lab_drum.run",
                              "hetmill.scenes.lab_drum.output"))
+    validation = set(source_closure("hetmill.scenes.validation.run", "hetmill.scenes.validation.plots"))
     assert REPO / "hetmill" / "scenes" / "lab_drum" / "run.py" not in mill
     assert REPO / "hetmill" / "scenes" / "mill" / "output.py" not in lab
+    # the cell maps the mill and the lab drums share are no part of the validation's code
+    assert REPO / "hetmill" / "scenes" / "plots.py" not in validation
+    assert REPO / "hetmill" / "scenes" / "validation" / "plots.py" not in mill | lab
     for closure in (mill, lab, set(source_closure("hetmill.kinematics.__main__"))):
         assert not any(p.is_relative_to(REPO / "coarse_grain") or p.is_relative_to(REPO / "liggghts_inputs")
                        for p in closure)

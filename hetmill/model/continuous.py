@@ -25,8 +25,8 @@ Feed. Each discharged cell is replaced by a fresh cell: log-uniform size in the 
 every mechanism's carried properties drawn afresh (the crushing law's quenched strengths),
 age row = the step it came in; the fresh cell then swaps places with a cell drawn uniformly
 from the whole charge. The section has no axis along the mill, so the charge is one
-well-mixed volume along it: new feed is anywhere in it, not at the grate (placed where the product left, fine feed would leave
-again at once).
+well-mixed volume along it: new feed is anywhere in it, not at the grate (placed where the
+product left, fine feed would leave again at once).
 
 Steady state. At every whole revolution the hold-up's % passing on the √2 sieves and its
 mean age (tracers excluded) are kept; the hold-up is steady once, over the last mean

@@ -219,7 +219,7 @@ STAGE_CODE = {
     "mill": code_version("hetmill.api.mill", "hetmill.scenes.mill.params", "hetmill.model.solver", "hetmill.scenes.mill.output"),
     "lab_drum": code_version("hetmill.api.lab_drum", "hetmill.scenes.lab_drum.params", "hetmill.scenes.lab_drum.run",
                              "hetmill.scenes.lab_drum.output"),
-    "validation": code_version("hetmill.scenes.validation.run", "hetmill.scenes.plots"),
+    "validation": code_version("hetmill.scenes.validation.run", "hetmill.scenes.validation.plots"),
 }
 
 # How every rule hands a stage its parameters: the rule's `params.resolved` (canonical JSON of

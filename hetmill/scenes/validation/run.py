@@ -265,7 +265,7 @@ def write_outputs(config: ValidationConfig, result: ValidationResult, out: str |
     pd.DataFrame([row]).to_csv(out / "error.csv", index=False)
     params = asdict(config) | {"sizes_mm": list(config.sizes_mm), "window_s": config.window_s}
     write_run_json(out, params)
-    from hetmill.scenes.plots import spatiotemporal_plot
+    from hetmill.scenes.validation.plots import spatiotemporal_plot
 
     spatiotemporal_plot(out / "profile.csv", out / "spatiotemporal.png",
                         title=f"{config.mechanism}, {config.lattice} lattice, {config.scheme} scheme, M = {config.M}",
