@@ -7,8 +7,9 @@ the results in memory (pandas, xarray) or write the files the `hetmill` command 
     run = hetmill.run_mill(kin, config)
     run.psd(); run.d50_field(); run.engineering(); run.write("my_run")
 
-`hetmill mill` and `hetmill lab-drum` (hetmill.cli) call these same functions. One module each for the kinematics, the mill and
-the lab drum, so a stage's code version (hetmill.common.provenance) holds its own scene only;
-the names are exported from `hetmill` itself.
+`hetmill mill` and `hetmill lab-drum` (hetmill.cli) call these same functions. One module
+each for the kinematics, the mill and the lab drum, so a stage's code version
+(hetmill.common.provenance) holds its own scene only; the names are exported from
+`hetmill` itself.
 """
 

@@ -1,5 +1,6 @@
-"""The scene layer's parameters: one mill run (mill.py) or one lab drum (lab_drum.py)
-resolved from the pipeline config (YAML or JSON) or from a stage's params file, with
-the workflow's own keys taken out. The library (hetmill.model.solver, hetmill.scenes.lab_drum.run)
-sees only the config dataclasses built here. One module per scene, so each scene's
-code version covers its own parameters only."""
+"""The scenes, one package each: the mill (mill/), the lab drums (lab_drum/) and the
+validation lattices (validation/). Each holds its parameters (resolved from the pipeline
+config or a stage's params file, the workflow's own keys taken out), its run on the model
+library (hetmill.model) and its outputs, so each scene's code version covers its own code
+only; plots.py holds the cell maps the mill and the lab drums share, warmup.py the Numba
+warm-up of the time loop."""
