@@ -1,7 +1,8 @@
 # The Numba cache of the time loop's kernels (hetmill.scenes.warmup), filled once at the start
 # of a run from a fresh clone, on the core the serial DEM leaves free, instead of by
-# every first mill and lab-drum job at once. The cache itself lives beside the sources
-# (__pycache__) and Numba checks it against them; the stamp only says it was filled.
+# every first mill and lab-drum job at once. The cache itself lives in .numba_cache/<digest of
+# the sources>/ (hetmill.common), so a changed source compiles afresh; the stamp only says it
+# was filled.
 
 
 rule numba_cache:
