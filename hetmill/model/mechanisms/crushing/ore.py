@@ -11,10 +11,11 @@ Numba helpers of the `t10` law's kernel (kernel_ore.py).
 - Abrasion (JK tumble test): t_a = t10/10 of the tumble product (3 kg of −55 +38 mm tumbled
   10 min at 53 rpm in a 305 mm drum), so the tumble product's t10 is 10 t_a %.
 
-The progeny curve P(y) (mass fraction finer than y s) runs through (1, 1) and the points
-(1/n, t_n), log-linear in both size and P between them (piecewise power laws, monotone), and
-below 1/75 continues the last segment's power law (Gaudin–Schuhmann). A broken equal-mass
-cell takes y s with y drawn by the inverse of P: exact in distribution.
+The progeny curve P(y) (mass fraction finer than y s) is that form at every n = 1/y:
+P(y) = 1 − (1 − t10)^((9 y/(1 − y))^α_t), through (1/n, t_n) at every n, rising from 0 at y = 0
+(where it is the Gaudin–Schuhmann power law P ∝ y^α_t) to 1 at y = 1; at a small t10 nearly
+all the mass stays at the parent's size. A broken equal-mass cell takes y s with y drawn by the
+inverse of P, which is closed-form: exact in distribution.
 """
 from __future__ import annotations
 
@@ -78,44 +79,21 @@ def tn_from_t10(t10_pct, alpha: float) -> np.ndarray:
     return np.concatenate([np.full(t10.shape[:-1] + (1,), 100.0), tail], axis=-1)
 
 
-@njit(inline="always", cache=True, error_model="numpy")
-def progeny_points(t10, alpha, log_p):
-    """ln P at y = 1/n for every n of TN into log_p (t10 a fraction, 0 < t10 < 1)."""
-    log_p[0] = 0.0
-    log_keep = np.log(1.0 - t10)
-    for k in range(1, TN.shape[0]):
-        # 1 − (1 − t10)^x written with expm1 so that a small t10 keeps its digits
-        log_p[k] = np.log(-np.expm1(log_keep * (9.0 / (TN[k] - 1.0)) ** alpha))
-
-
 @njit(cache=True, error_model="numpy")
 def progeny_fraction(u, t10, alpha):
-    """y = s'/s of an equal-mass cell of a progeny with this t10 (fraction): the inverse of
-    the progeny curve P at u in [0, 1) (log-linear between its points, the last power law
-    below y = 1/75)."""
-    log_p = np.empty(TN.shape[0])
-    progeny_points(t10, alpha, log_p)
-    if u <= 0.0:
-        u = 1e-300
-    log_u = np.log(u)
-    last = TN.shape[0] - 1
-    for k in range(1, last + 1):
-        if log_u >= log_p[k]:
-            # between y = 1/TN[k] and 1/TN[k-1]: ln y linear in ln P
-            w = (log_u - log_p[k]) / (log_p[k - 1] - log_p[k])
-            return np.exp(-np.log(TN[k]) + w * (np.log(TN[k]) - np.log(TN[k - 1])))
-    # below the last point: P = P_75 (75 y)^m, m the last segment's slope in log–log
-    slope = (log_p[last - 1] - log_p[last]) / (np.log(TN[last]) - np.log(TN[last - 1]))
-    return np.exp(-np.log(TN[last]) + (log_u - log_p[last]) / slope)
+    """y = s'/s of an equal-mass cell of a progeny with this t10 (fraction, 0 < t10 < 1): the
+    inverse of the progeny curve P(y) = 1 − (1 − t10)^((9 y/(1 − y))^α) at u in [0, 1), in closed
+    form: y = G/(9 + G), G = (ln(1 − u)/ln(1 − t10))^(1/α)."""
+    # log1p keeps the digits of a small u and a small t10
+    g = np.log1p(-u) / np.log1p(-t10)
+    big_g = g ** (1.0 / alpha)
+    return big_g / (9.0 + big_g)
 
 
 def progeny_cdf(y, t10_pct: float, alpha: float) -> np.ndarray:
-    """P(y) (fraction): the mass fraction of the progeny finer than y × the parent's size."""
-    log_p = np.log(tn_from_t10(t10_pct, alpha) / 100.0)
-    log_n = np.log(TN)
-    log_y = np.log(np.asarray(y, dtype=float))
-    slope = (log_p[-2] - log_p[-1]) / (log_n[-1] - log_n[-2])
-    inside = np.interp(-log_y, log_n, log_p)  # -ln y rises with n: ln P falls
-    below = log_p[-1] + slope * (log_y + log_n[-1])
-    out = np.where(-log_y > log_n[-1], below, inside)
-    return np.where(log_y >= 0.0, 1.0, np.exp(out))
+    """P(y) (fraction): the mass fraction of the progeny finer than y × the parent's size,
+    1 − (1 − t10)^((9 y/(1 − y))^α) for 0 < y < 1 (t_n of tn_from_t10 at y = 1/n), 1 from y = 1 on."""
+    y = np.asarray(y, dtype=float)
+    inside = np.clip(y, 0.0, 1.0 - 1e-16)
+    tail = -np.expm1(np.log1p(-t10_pct / 100.0) * (9.0 * inside / (1.0 - inside)) ** alpha)
+    return np.where(y >= 1.0, 1.0, tail)
