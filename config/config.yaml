@@ -197,7 +197,8 @@ runs:
   # operation with breakage from ore tests (crushing law t10, an ore preset), a Rosin-Rammler feed
   # with fines down to 1 mm, a 25 mm grate with 100 mm pebble ports, at three throughputs a factor 4
   # apart. The DEM's net power (205.9 kW/m x length 0.83 m = 171 kW) over the throughput sets the
-  # specific energy: 8.55, 17.1 and 34.2 t/h are 20, 10 and 5 kWh/t. The residence time 10.5 t / Q
+  # specific energy: 8.55, 17.1 and 34.2 t/h are 20, 10 and 5 kWh/t; the t10 law's strikes share that
+  # power (16.2 W/kg of charge, read from the DEM summary). The residence time 10.5 t / Q
   # is 250-1000 revolutions, so a run is long (max_revolutions 6000). M = 10 and 8 swap passes, as
   # the continuous runs above (their errors there). One group per ore preset (a new preset: three
   # more runs and their group): P80 against specific energy beside Bond's and Morrell's lines.

@@ -67,6 +67,10 @@ def _mill(args) -> int:
         raise ValueError(f"{args.config or args.params}: no kinematics file (give `kinematics:` or --kinematics)")
     out = Path(args.out)
     power_kw = mill_power_kw(args.dem_summary) if args.dem_summary else None
+    if args.dem_summary:
+        from liggghts_inputs.runner import charge_power_per_mass_w_kg
+
+        config = config.with_dem_power(charge_power_per_mass_w_kg(args.dem_summary))
     # the processes that write the files import matplotlib, pandas and xarray while the loop runs
     with output_children() as children:
         run = run_mill(kinematics_path, config, checkpoint=out / "checkpoint.npz", progress=not args.quiet)

@@ -193,6 +193,17 @@ def mill_net_power_kw(summary_path: str | Path) -> float | None:
     return None if power.get("net_power_kw_mill") is None else float(power["net_power_kw_mill"])
 
 
+def charge_power_per_mass_w_kg(summary_path: str | Path) -> float:
+    """The charge's net power per mass (W/kg = kW/t) of a checked dem_summary.json: the net power
+    per metre of mill over the charge per metre, so it holds for any mill length. ValueError naming
+    the file when it has no power."""
+    path = Path(summary_path)
+    summary = stage_file.read_json(path, SUMMARY_KIND)[0]
+    if summary.get("power") is None:
+        raise ValueError(f"{path} has no power (a DEM run without the shell torque: rerun the DEM)")
+    return float(summary["power"]["net_power_kw_per_m"]) / float(summary["charge_mass_t_per_m"])
+
+
 def check_run(folder: Path, params: MillParameters, returncode: int, thermo: Thermo,
               errors: list[str]):
     """Raise LiggghtsError for a failed exit, lost atoms, a short run or a short dump."""

@@ -189,12 +189,18 @@ def test_damage_law_never_breaks_unloaded_cells():
     assert np.all(sizes == 0.05) and np.all(carried[DAMAGE] == 0)
 
 
+def law_values(model: str) -> dict:
+    """`crushing_law:` of the named law; the t10 law's strikes share 50 W/kg (their rates scaled
+    down, so the budget's path is tested too)."""
+    return {"model": model, **({"power_per_mass": 50.0} if LAWS[model].appearance == "t10" else {})}
+
+
 @pytest.mark.parametrize("model", sorted(LAWS))
 def test_mass_is_conserved_and_cells_only_shrink(model):
     """Cells have equal masses and a break keeps the cell (its mass) and shrinks it: every
     point keeps M finite cells, and no cell ever grows."""
     sizes = feed(30, 64, seed=2)
-    law = make_law({"model": model}, seed=7)
+    law = make_law(law_values(model), seed=7)
     carried = np.zeros((law.n_properties,) + sizes.shape)
     law.initial_properties(sizes, carried)
     previous = sizes.copy()
@@ -215,7 +221,7 @@ def test_same_result_with_one_and_two_threads(model):
     for threads in (1, 2):
         numba.set_num_threads(threads)
         sizes = start.copy()
-        law = make_law({"model": model}, seed=11)
+        law = make_law(law_values(model), seed=11)
         carried = np.zeros((law.n_properties,) + sizes.shape)
         law.initial_properties(sizes, carried)
         for step in range(1, 20):
@@ -235,7 +241,7 @@ def test_swaps_move_every_carried_property_with_its_cell(model, mill_kinematics)
     from hetmill.model.solver import MillSolver
 
     config = MillConfig(M=8, seed=3, c0_per_s=0.01, revolutions=1, output_revolutions=(0, 1),
-                        n_tracers=4, crushing_law={"model": model})
+                        n_tracers=4, crushing_law=law_values(model))
     solver = MillSolver(mill_kinematics, config)
     state = solver.initial_state()
     assert solver.tracer_row == LAWS[model].n_properties and state.carried.shape[0] == solver.tracer_row + 1

@@ -248,6 +248,16 @@ def test_shell_torque_every_frame_gives_the_net_power(test_mill_run):
     expected = -thermo.column("torque_z")[sampled].mean() * params.omega_rad_s / params.slab_thickness_m / 1e3
     assert power["net_power_kw_per_m"] == pytest.approx(expected) and expected > 0
     assert power["net_power_kw_mill"] == pytest.approx(expected * params.length_m)
+    # the charge's net power per mass, which the t10 law's strikes share (kW/t = W/kg)
+    from hetmill.model.config import MillConfig
+    from liggghts_inputs.runner import SUMMARY_NAME, charge_power_per_mass_w_kg
+
+    per_mass = charge_power_per_mass_w_kg(folder / SUMMARY_NAME)
+    assert per_mass == pytest.approx(expected / summary["charge_mass_t_per_m"]) and per_mass > 0
+    law = MillConfig(crushing_law={"model": "t10"}).with_dem_power(per_mass).crushing_parameters
+    assert law.power_per_mass == per_mass
+    given = MillConfig(crushing_law={"model": "t10", "power_per_mass": 3.0}).with_dem_power(per_mass)
+    assert given.crushing_parameters.power_per_mass == 3.0  # a value in the config wins
     comparison = power["comparison"]
     assert comparison["dem_over_torque_arm"] == pytest.approx(1.0, abs=0.1)
     assert 0.5 < comparison["dem_over_morrell_c"] < 2.0

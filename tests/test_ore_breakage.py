@@ -104,7 +104,7 @@ def test_a_larger_striker_breaks_what_its_own_strike_cannot():
 def test_t10_law_in_the_mill_only_shrinks_cells_and_continuous_mass_balance_closes(mill_kinematics):
     """Crushing alone (no swaps): every step keeps every cell and no cell grows; then continuous
     operation with the Rosin–Rammler feed: feed = product exactly, cell by cell."""
-    law = {"model": "t10", "abrasion_rate_factor": 50.0, "min_breakable_size": 1e-4}
+    law = {"model": "t10", "abrasion_rate_factor": 50.0, "min_breakable_size": 1e-4, "power_per_mass": 20.0}
     solver = MillSolver(mill_kinematics, MillConfig(M=8, revolutions=1.0, output_revolutions=(0.0, 1.0),
                                                     segregation=False, mixing=False, crushing_law=law))
     state = solver.initial_state()
@@ -130,7 +130,7 @@ def test_t10_law_in_the_mill_only_shrinks_cells_and_continuous_mass_balance_clos
 def test_same_result_on_one_and_two_threads():
     if numba.config.NUMBA_NUM_THREADS < 2:
         pytest.skip("Numba has a single thread here")
-    p = CrushingParameters.from_dict({"model": "t10", "abrasion_rate_factor": 500.0})
+    p = CrushingParameters.from_dict({"model": "t10", "abrasion_rate_factor": 500.0, "power_per_mass": 20.0})
     rng = np.random.default_rng(5)
     start = np.exp(rng.uniform(np.log(0.005), np.log(0.2), size=(257, 12)))
     law = KineticCrushing(p, seed=9)
@@ -150,6 +150,65 @@ def test_same_result_on_one_and_two_threads():
         numba.set_num_threads(previous)
     assert not np.array_equal(results[0][0], start)
     assert np.array_equal(results[0][0], results[1][0]) and np.array_equal(results[0][1], results[1][1])
+
+
+def test_strike_power_is_the_mean_of_rate_times_energy_and_the_budget_scales_the_rates():
+    """strike_power: the mean over every cell of v'/(n s) · ½ χ (ξ a_v v'^b_v)² (0 below s_min), χ
+    from the point's Sauter mean, computed here with numpy; the law's rates then take
+    min(1, budget / that)."""
+    from hetmill.model.mechanisms.crushing.kernel import cushion
+
+    rng = np.random.default_rng(8)
+    sizes = np.exp(rng.uniform(np.log(1e-4), np.log(0.25), size=(257, 12)))  # s_min 1 mm
+    speed = rng.uniform(0.0, 2.5, size=257)
+    for budget in (1e-3, 1e9):
+        p = CrushingParameters.from_dict({"model": "t10", "power_per_mass": budget})
+        law = KineticCrushing(p, seed=2)
+        carried = np.zeros((law.n_rows,) + sizes.shape)
+        law.initial_properties(sizes, carried)
+        xi = carried[IMPACT_FACTOR].copy()
+        law.crush(sizes.copy(), carried, speed, 0.01, step=1)
+        sauter = sizes.shape[1] / (1 / sizes).sum(axis=1)
+        chi = np.vectorize(cushion)(sizes, sauter[:, None], p.protection_ratio)
+        energy = 0.5 * chi * (xi * p.impact_speed_coefficient * speed[:, None] ** p.impact_speed_exponent) ** 2
+        struck = sizes >= p.min_breakable_size  # finer cells take no strikes
+        expected = np.mean(np.where(struck, speed[:, None] / (p.free_path_ratio * sizes) * energy, 0.0))
+        assert law.strike_power_w_kg == pytest.approx(expected, rel=1e-10)
+        assert law.strike_rate_factor == pytest.approx(min(1.0, budget / expected), rel=1e-12)
+    with pytest.raises(ValueError, match="power_per_mass"):
+        KineticCrushing(CrushingParameters.from_dict({"model": "t10"}), seed=2)
+    kinematic = KineticCrushing(CrushingParameters.from_dict({"model": "t10", "strike_energy": "kinematic"}), seed=2)
+    assert kinematic.strike_rate_factor == 1.0
+
+
+@pytest.mark.parametrize("media_exponent", [0.0, 1.0])
+def test_breaks_follow_the_scaled_rate_and_a_nip_by_media_is_as_rare_as_it_is_hard(media_exponent):
+    """Every strike breaks (σ_c tiny, no cushion cut-off): the expected number of breaks in a step
+    is Σ over the cells of the mean over the point's strikers D of 1 − exp(−f v'/(n s) dt / m(D)),
+    m(D) = (D/s)^e_m for D > s (else 1) under the budget, f = min(1, budget / strike power):
+    within 5 binomial standard errors. With the kinematic rates no striker thins the strikes."""
+    sizes = np.full((400, 20), 0.1)
+    sizes[:, ::2] = 0.01
+    v, dt = 1.0, 2e-3
+    for strike_energy, budget in (("dem_power", 5.0), ("kinematic", None)):
+        values = {"model": "t10", "abrasion_rate_factor": 0.0, "protection_ratio": 1e6,
+                  "media_exponent": media_exponent, "strike_energy": strike_energy, "power_per_mass": budget}
+        p = CrushingParameters.from_dict(values)
+        law = KineticCrushing(p, seed=4)
+        carried = np.zeros((law.n_rows,) + sizes.shape)
+        carried[IMPACT_FACTOR] = 1.0
+        carried[STRENGTH] = 1e-9
+        cells = sizes.copy()
+        breaks = law.crush(cells, carried, np.full(sizes.shape[0], v), dt, step=1)
+        if strike_energy == "dem_power":
+            assert law.strike_rate_factor < 0.2
+        rate = law.strike_rate_factor * v / (p.free_path_ratio * sizes[0])  # per cell of one point, 1/s
+        media = np.maximum(1.0, sizes[0][None, :] / sizes[0][:, None]) ** media_exponent  # [struck, striker]
+        thinning = media if strike_energy == "dem_power" else np.ones_like(media)
+        probability = (-np.expm1(-rate[:, None] * dt / thinning)).mean(axis=1)
+        expected = sizes.shape[0] * probability.sum()
+        spread = np.sqrt(sizes.shape[0] * (probability * (1 - probability)).sum())
+        assert abs(breaks - expected) < 5 * spread, (strike_energy, breaks, expected, spread)
 
 
 def test_presets_and_ore_keys_are_validated_at_the_door():

@@ -3,7 +3,8 @@
     python -m benchmarks.studies strike_power [--kinematics NPZ] [--dem-summary JSON] [--revolutions 1]
 
 The AG mill, batch, all three mechanisms, M = 10 at 4 swap passes, the plant scene's feed and
-`crushing_law: {model: t10, ore: smc_example}`, seed 1, after --revolutions revolutions. From that
+`crushing_law: {model: t10, ore: smc_example, strike_energy: kinematic}` (Table 3's rates, which
+`strike_energy: dem_power` scales down to the DEM's power), seed 1, after --revolutions revolutions. From that
 state, per cell: the strike rate v'/(n s), the strike's specific energy ½ χ (ξ a_v v'^b_v)² of the
 `t10` law (χ the cushion from the point's Sauter mean), and the mean media factor (D/s)^e_m over
 the point's cells D > s. The sum over the cells of cell mass × rate × energy is the power the
@@ -67,7 +68,7 @@ def main(argv=None):
     net_kw = dem["power"]["net_power_kw_per_m"] * dem["power"]["length_m"]
     config = MillConfig(M=10, swap_passes=4, revolutions=args.revolutions + 0.1, output_revolutions=(0, 0.05), seed=1,
                         n_tracers=0, **FEED, crushing_law={"model": "t10", "ore": "smc_example",
-                                                           "min_breakable_size": 1.0e-4})
+                                                           "min_breakable_size": 1.0e-4, "strike_energy": "kinematic"})
     solver = MillSolver(kin, config)
     state = solver.initial_state()
     history = solver.new_history(state)

@@ -18,13 +18,17 @@ FEED = dict(feed_distribution="rosin_rammler", feed_size_min_mm=1.0, feed_x63_mm
 
 @pytest.mark.parametrize("law", ["coordination", "t10"])
 def test_ore_step(benchmark, kinematics, revolutions, law):
+    from benchmarks.common import ag_file
     from hetmill.model.config import MillConfig
     from hetmill.model.solver import MillSolver
+    from liggghts_inputs.runner import charge_power_per_mass_w_kg
+
+    dem_summary = ag_file("dem", "dem_summary.json")  # the t10 law's strikes share the DEM's net power
 
     n_revolutions = revolutions(1.0)
     # M = 10 and 8 swap passes: the plant runs' setting (config/config.yaml)
     config = MillConfig(M=10, swap_passes=8, revolutions=n_revolutions, output_revolutions=(0.0, n_revolutions),
-                        crushing_law={"model": law}, **FEED)
+                        crushing_law={"model": law}, **FEED).with_dem_power(charge_power_per_mass_w_kg(dem_summary))
     solver = MillSolver(kinematics, config)
     state = solver.initial_state()
     history = solver.new_history(state)

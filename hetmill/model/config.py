@@ -135,6 +135,14 @@ class MillConfig:
             return self.crushing_parameters
         return replace(self.crushing_parameters, rho_m=rho_m)
 
+    def with_dem_power(self, power_per_mass_w_kg: float) -> "MillConfig":
+        """This config with the DEM's net power per charge mass (W/kg) given to a crushing law whose
+        strikes share it (t10, strike_energy: dem_power) and that sets none itself; else unchanged."""
+        p = self.crushing_parameters
+        if not p.energy_budget or p.power_per_mass is not None:
+            return self
+        return replace(self, crushing_law={**self.crushing_law, "power_per_mass": float(power_per_mass_w_kg)})
+
     @property
     def grate_size_m(self) -> float:
         return self.grate_size_mm * 1e-3

@@ -266,6 +266,8 @@ $defs:
           tn_exponent: {type: number, exclusiveMinimum: 0, description: 't10: alpha_t of t_n = 1 - (1 - t10)^((9/(n-1))^alpha_t)'}
           media_exponent: {type: number, minimum: 0, maximum: 3, description: 't10: e_m, a striker D > s multiplies the strike''s energy by (D/s)^e_m'}
           abrasion_rate_factor: {type: number, minimum: 0, description: 't10: multiplies the abrasion rate scaled from the tumble test (0: off)'}
+          strike_energy: {enum: [dem_power, kinematic], description: 't10: dem_power, the strikes share the DEM''s net power (their rates scaled by min(1, power_per_mass / their own mean power per mass)); kinematic, Table 3''s rates whatever power they carry'}
+          power_per_mass: {type: [number, 'null'], exclusiveMinimum: 0, description: 't10, dem_power: the charge''s net power per mass; null: the DEM run''s (`hetmill mill --dem-summary`, which the pipeline gives) [W/kg]'}
       operation: {enum: [batch, continuous], description: 'batch: one charge screened at the end; continuous: the throughput through the grate every step (docs/engineering.md)'}
       grate_open_radius_fraction: {type: number, minimum: 0, exclusiveMaximum: 1, description: 'continuous: cells at points at least this fraction of the radius from the axis can reach the grate (2/3)'}
       steady_tolerance: {type: number, exclusiveMinimum: 0, maximum: 1, description: 'continuous: steady when no sieve''s passing fraction changed by more than this over one mean residence time'}

@@ -18,7 +18,9 @@ stops a cell from breaking:
              only cushioning can stop crushing;
   t10        breakage from ore tests (kernel_ore.py): the coordination law's strikes, with
              the strike's specific energy setting the JK t10 progeny, abrasion from t_a,
-             and larger rocks of the point as media.
+             larger rocks of the point as media, and (strike_energy: dem_power) strike
+             rates scaled each step so that the strikes carry no more than the DEM's net
+             power.
 A law is a registered `LawShape` (`register_law`): one line gives a new name to a new
 combination of the kernel's switches. `KineticCrushing` runs the named law as a mechanism
 of the time loop (hetmill.model.mechanisms.base): it owns the law's carried rows
@@ -30,7 +32,7 @@ import numpy as np
 
 from hetmill.model.mechanisms.base import Mechanism
 from hetmill.model.mechanisms.crushing.kernel import DAMAGE, IMPACT_FACTOR, STRENGTH, crush_step, draw_properties, law_constants
-from hetmill.model.mechanisms.crushing.kernel_ore import ore_constants, ore_step
+from hetmill.model.mechanisms.crushing.kernel_ore import ore_constants, ore_step, strike_power
 from hetmill.model.mechanisms.crushing.laws import DEFAULT_MODEL, LAWS, LawShape, register_law
 from hetmill.model.mechanisms.crushing.ore import TUMBLE_RIM_SPEED_M_S, TUMBLE_SIZE_M, TUMBLE_TIME_S, tn_from_t10
 from hetmill.model.mechanisms.crushing.parameters import CrushingParameters
@@ -60,8 +62,16 @@ class KineticCrushing(Mechanism):
         self.ore = shape.appearance == "t10"
         self._abrasions = np.zeros(0, dtype=np.int64)  # t10 law: abraded cells per slot of the last step
         self.abraded = 0  # t10 law: abraded cells of the last step
+        # t10 law, energy budget: the strikes' own mean power per mass (W/kg) at the last step and
+        # the factor their rates took, min(1, power_per_mass / that)
+        self.strike_power_w_kg, self.strike_rate_factor = 0.0, 1.0
+        self._slot_power = np.zeros(0)
         if self.ore:
             self._constants = ore_constants(p, *abrasion_constants(p))
+        if p.energy_budget and p.power_per_mass is None:
+            raise ValueError("crushing_law: model t10 with strike_energy: dem_power needs the charge's net power per "
+                             "mass: give power_per_mass (W/kg), run `hetmill mill` with --dem-summary, or set "
+                             "strike_energy: kinematic")
 
     @classmethod
     def point_fields(cls, config) -> tuple[str, ...]:
@@ -106,6 +116,13 @@ class KineticCrushing(Mechanism):
         if self.ore:
             if self._abrasions.shape[0] != sizes.shape[0]:
                 self._abrasions = np.zeros(sizes.shape[0], dtype=np.int64)
+                self._slot_power = np.zeros(sizes.shape[0])
+            if p.energy_budget:
+                self.strike_power_w_kg = strike_power(sizes, carried, speed_scale, strike_rate, self._constants,
+                                                      self._slot_power)
+                self.strike_rate_factor = min(1.0, p.power_per_mass / self.strike_power_w_kg) \
+                    if self.strike_power_w_kg > 0.0 else 1.0
+                strike_rate *= self.strike_rate_factor
             ore_step(sizes, carried, v, speed_scale, strike_rate, dt, step_key(self.seed, step, STREAM_CRUSH),
                      step_key(self.seed, step, STREAM_ABRASION), self._constants, self._breaks, self._abrasions)
             self.abraded = int(self._abrasions.sum())

@@ -12,6 +12,11 @@ Per cell and step, in this order:
      (else 1): the energy larger rocks, acting as media, deliver to smaller ones. The cell
      breaks when its load 2 ρ_m E_cs exceeds σ_c (2 ρ_m E_cs = χ ρ_m v² with no striker
      factor: Table 3's stress), and takes y from the t10 progeny at E_cs.
+With the energy budget (`strike_energy: dem_power`) a striker D > s strikes at (s/D)^e_m of the
+cell's rate: a small rock nipped under a larger one takes (D/s)^e_m times the specific energy
+as often less, so media concentrate a cell's energy into fewer, harder strikes and add none,
+and `strike_power` (the strikes' mean power per mass, which the budget scales the rates by)
+does not depend on the strikers.
 Draws are counter-based per cell (ore and crushing streams), so the result does not depend
 on the thread count.
 """
@@ -31,7 +36,7 @@ DRAWS = 5
 ABRASION_DRAWS = 4
 # packed constants (ore_constants)
 (RHO_M, S_MIN, SIGMA_REF, S_REF, W_S, W_V, PROTECTION_RATIO, A_FRACTION, B_PER_J_KG, TN_ALPHA, MEDIA_EXPONENT,
- ABRASION_COEFFICIENT, T10_ABRASION, P2_ABRASION) = range(14)
+ ABRASION_COEFFICIENT, T10_ABRASION, P2_ABRASION, NIPPED_MEDIA) = range(15)
 
 
 def ore_constants(p, abrasion_coefficient: float, t10_abrasion: float, p2_abrasion: float) -> np.ndarray:
@@ -39,7 +44,7 @@ def ore_constants(p, abrasion_coefficient: float, t10_abrasion: float, p2_abrasi
     return np.array([p.rho_m, p.min_breakable_size, p.strength_reference, p.reference_size, p.strength_modulus,
                      p.velocity_modulus, p.protection_ratio, p.drop_weight_A / 100.0,
                      p.drop_weight_b / KWH_PER_T, p.tn_exponent, p.media_exponent, abrasion_coefficient,
-                     t10_abrasion, p2_abrasion], dtype=np.float64)
+                     t10_abrasion, p2_abrasion, float(p.energy_budget)], dtype=np.float64)
 
 
 @njit(inline="always", cache=True, error_model="numpy")
@@ -61,6 +66,7 @@ def _ore_slot(sizes, carried, i, speed, speed_scale, strike_rate, dt, key, abras
         return
     rho_m, s_min = constants[RHO_M], constants[S_MIN]
     media_exponent = constants[MEDIA_EXPONENT]
+    nipped_media = constants[NIPPED_MEDIA] != 0.0
     abrasion_coefficient = constants[ABRASION_COEFFICIENT]
     speed2 = speed_scale[i] * speed_scale[i]
     sauter = -1.0
@@ -92,10 +98,11 @@ def _ore_slot(sizes, carried, i, speed, speed_scale, strike_rate, dt, key, abras
         if chi == 0.0:
             continue
         c = (i * n_cells + z) * DRAWS
-        if uniform(key, c) >= -np.expm1(-strike_rate[i] / s * dt):
-            continue
         striker = sizes[i, min(int(uniform(key, c + 4) * n_cells), n_cells - 1)]
         media = 1.0 if striker <= s or media_exponent == 0.0 else (striker / s) ** media_exponent
+        rate = strike_rate[i] / s / media if nipped_media else strike_rate[i] / s
+        if uniform(key, c) >= -np.expm1(-rate * dt):
+            continue
         energy = 0.5 * chi * speed2 * xi2 * media  # J/kg
         if 2.0 * rho_m * energy <= carried[STRENGTH, i, z]:
             continue
@@ -115,3 +122,33 @@ def ore_step(sizes, carried, speed, speed_scale, strike_rate, dt, key, abrasion_
         for i in range(unit, n_slots, N_CHUNKS):
             _ore_slot(sizes, carried, i, speed, speed_scale, strike_rate, dt, key, abrasion_key, constants, breaks,
                       abrasions)
+
+
+@njit(parallel=True, cache=True, error_model="numpy")
+def strike_power(sizes, carried, speed_scale, strike_rate, constants, per_slot):
+    """The strikes' mean power per mass (W/kg) over every cell: the mean of the strike rate
+    v'/(n s) times the strike's specific energy ½ χ (ξ a_v v'^b_v)² over the cells that take
+    strikes (s ≥ s_min: finer ones no longer break and move with the pulp), broken or not (a
+    striker's media factor is energy-neutral under the budget), every cell in the mean.
+    per_slot (scratch, N): each slot's sum, added in slot order, so the result does not depend
+    on the thread count."""
+    n_slots, n_cells = sizes.shape
+    s_min = constants[S_MIN]
+    for i in prange(n_slots):
+        total = 0.0
+        if strike_rate[i] > 0.0:
+            sauter = row_harmonic_span(sizes, i)[0]
+            speed2 = speed_scale[i] * speed_scale[i]
+            for z in range(n_cells):
+                s = sizes[i, z]
+                if s < s_min:
+                    continue
+                chi = cushion(s, sauter, constants[PROTECTION_RATIO])
+                if chi > 0.0:
+                    xi = carried[IMPACT_FACTOR, i, z]
+                    total += strike_rate[i] / s * 0.5 * chi * speed2 * xi * xi
+        per_slot[i] = total
+    mean = 0.0
+    for i in range(n_slots):
+        mean += per_slot[i]
+    return mean / (n_slots * n_cells)

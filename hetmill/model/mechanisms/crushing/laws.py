@@ -43,8 +43,10 @@ register_law("damage", LawShape(quenched_xi=True, point_cushion=False, constants
 register_law("coordination", LawShape(quenched_xi=True, point_cushion=True, constants=("protection_ratio",)))
 register_law("annealed", LawShape(quenched_xi=False, point_cushion=True, constants=("protection_ratio",)))
 # breakage from ore tests (kernel_ore.py): the coordination law's strikes, cushion and strengths,
-# the JK t10 progeny, abrasion from t_a and the energy of larger rocks as media
+# the JK t10 progeny, abrasion from t_a, the energy of larger rocks as media, and strikes that
+# share the DEM's net power
 register_law("t10", LawShape(quenched_xi=True, point_cushion=True,
                              constants=("protection_ratio", "ore", *ORE_KEYS, "tn_exponent", "media_exponent",
-                                        "abrasion_rate_factor"), appearance="t10"))
+                                        "abrasion_rate_factor", "strike_energy", "power_per_mass"),
+                             appearance="t10"))
 DEFAULT_MODEL = "coordination"

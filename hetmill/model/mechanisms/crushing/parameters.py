@@ -10,6 +10,7 @@ from hetmill.model.mechanisms.crushing.laws import DEFAULT_MODEL, LAWS, ORE_KEYS
 from hetmill.model.mechanisms.crushing.ore import DEFAULT_ORE, ORES
 
 _POSITIVE = "(0, inf)"
+STRIKE_ENERGIES = ("dem_power", "kinematic")
 
 
 @dataclass(frozen=True)
@@ -55,6 +56,13 @@ class CrushingParameters:
                                   doc="t10: e_m, a striker D > s multiplies the strike's energy by (D/s)^e_m")
     abrasion_rate_factor: float = param(1.0, range="[0, inf)",
                                         doc="t10: multiplies the abrasion rate scaled from the tumble test (0: off)")
+    strike_energy: str = param("dem_power", choices=STRIKE_ENERGIES,
+                               doc="t10: dem_power, the strikes share the DEM's net power (their rates scaled by "
+                                   "min(1, power_per_mass / their own mean power per mass)); kinematic, Table 3's "
+                                   "rates whatever power they carry")
+    power_per_mass: float | None = param(None, range=_POSITIVE, unit="W/kg",
+                                         doc="t10, dem_power: the charge's net power per mass; null: the DEM "
+                                             "run's (`hetmill mill --dem-summary`, which the pipeline gives)")
 
     def __post_init__(self):
         if self.model in LAWS and LAWS[self.model].appearance == "t10" and self.ore in ORES:
@@ -63,6 +71,11 @@ class CrushingParameters:
                 if getattr(self, key) is None:
                     object.__setattr__(self, key, getattr(preset, key))
         check_fields(self, "crushing_law")
+
+    @property
+    def energy_budget(self) -> bool:
+        """The t10 law's strikes share the DEM's net power (strike_energy: dem_power)."""
+        return self.shape.appearance == "t10" and self.strike_energy == "dem_power"
 
     @property
     def shape(self) -> LawShape:
