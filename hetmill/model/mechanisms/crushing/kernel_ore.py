@@ -92,16 +92,21 @@ def _ore_slot(sizes, carried, i, speed, speed_scale, strike_rate, dt, key, abras
         xi2 = carried[IMPACT_FACTOR, i, z] ** 2
         if rho_m * speed2 * xi2 * bound <= carried[STRENGTH, i, z]:
             continue
+        # struck? At the cell's own rate first: a nip by media is rarer still (the same draw decides),
+        # so most cells need neither the cushion nor a striker
+        c = (i * n_cells + z) * DRAWS
+        struck = uniform(key, c)
+        rate = strike_rate[i] / s
+        if struck >= -np.expm1(-rate * dt):
+            continue
         if sauter < 0.0:
             sauter = row_harmonic_span(sizes, i)[0]
         chi = cushion(s, sauter, constants[PROTECTION_RATIO])
         if chi == 0.0:
             continue
-        c = (i * n_cells + z) * DRAWS
         striker = sizes[i, min(int(uniform(key, c + 4) * n_cells), n_cells - 1)]
         media = 1.0 if striker <= s or media_exponent == 0.0 else (striker / s) ** media_exponent
-        rate = strike_rate[i] / s / media if nipped_media else strike_rate[i] / s
-        if uniform(key, c) >= -np.expm1(-rate * dt):
+        if nipped_media and media > 1.0 and struck >= -np.expm1(-rate / media * dt):
             continue
         energy = 0.5 * chi * speed2 * xi2 * media  # J/kg
         if 2.0 * rho_m * energy <= carried[STRENGTH, i, z]:
