@@ -18,6 +18,7 @@ STUDIES = {
     "mill_pareto": "AG mill: run time against d50/PSD error over M, steps/rev, streamlines (mill_pareto.csv/png)",
     "mill_scaling": "fitted exponents of the run time against M and points, from mill_pareto.csv (mill_scaling.csv/png)",
     "mill_study": "AG mill: mechanisms (Fig. 15), M (Fig. 16), sub-steps, rounding of N_k (mill_study.csv, mill_*.png)",
+    "ore_energy_size": "AG mill, batch, t10 law with the DEM's power: P80 against energy, Bond, Morrell (ore_energy_size.csv/png)",
     "ore_hardness": "AG mill, batch, t10 law: every ore preset (hard to soft) x seeds; P80, d50, % passing (ore_hardness.csv/png)",
     "strike_power": "AG mill, t10 law: the power its strikes would carry against the DEM's net power (strike_power.csv)",
     "paper_scheme_speed": "validation lattices: paper-scheme cost per step, a revision against this tree (paper_scheme_before_after.csv)",
