@@ -4,10 +4,10 @@
 
 The AG mill, batch, all three mechanisms, M = 10 at 4 swap passes, the plant scene's feed and
 `crushing_law: {model: t10, ore: smc_example, strike_energy: kinematic}` (Table 3's rates, which
-`strike_energy: dem_power` scales down to the DEM's power), seed 1, after --revolutions revolutions. From that
-state, per cell: the strike rate v'/(n s), the strike's specific energy ½ χ (ξ a_v v'^b_v)² of the
-`t10` law (χ the cushion from the point's Sauter mean), and the mean media factor (D/s)^e_m over
-the point's cells D > s. The sum over the cells of cell mass × rate × energy is the power the
+`strike_energy: dem_power` scales down to the DEM's power), seed 1, after --revolutions
+revolutions. From that state, per cell of s ≥ s_min (finer cells take no strikes): the strike
+rate v'/(n s), the strike's specific energy ½ χ (ξ a_v v'^b_v)² of the `t10` law (χ the cushion
+from the point's Sauter mean), and the mean media factor (D/s)^e_m over the point's cells D > s. The sum over the cells of cell mass × rate × energy is the power the
 strikes would deliver if every strike carried its energy; the DEM's net power is what the
 charge receives. Printed, and one row per case in benchmarks/results/strike_power.csv.
 """
@@ -39,7 +39,8 @@ def strike_powers(sizes, impact_factor, speed, p, charge_kg: float) -> dict:
 
     v = np.maximum(speed, 0.0)[:, None]
     energy = 0.5 * (p.impact_speed_coefficient * v ** p.impact_speed_exponent * impact_factor) ** 2  # J/kg
-    rate = v / (p.free_path_ratio * sizes)  # strikes per s
+    # strikes per s; cells below s_min take none (the kernel skips them)
+    rate = np.where(sizes >= p.min_breakable_size, v / (p.free_path_ratio * sizes), 0.0)
     sauter = sizes.shape[1] / (1.0 / sizes).sum(axis=1)
     chi = np.vectorize(cushion)(sizes, sauter[:, None], p.protection_ratio)
     cell_kg = charge_kg / sizes.size
