@@ -8,8 +8,9 @@ The AG mill, batch, all three mechanisms, M = 10 at 4 swap passes, the plant sce
 revolutions. From that state, per cell of s ≥ s_min (finer cells take no strikes): the strike
 rate v'/(n s), the strike's specific energy ½ χ (ξ a_v v'^b_v)² of the `t10` law (χ the cushion
 from the point's Sauter mean), and the mean media factor (D/s)^e_m over the point's cells D > s.
-The sum over the cells of cell mass × rate × energy is the power the strikes would deliver if every strike carried its energy; the DEM's net power is what the
-charge receives. Printed, and one row per case in benchmarks/results/strike_power.csv.
+The sum over the cells of cell mass × rate × energy is the power the strikes would deliver if
+every strike carried its energy; the DEM's net power is what the charge receives. Printed, and
+one row per case in benchmarks/results/strike_power.csv.
 """
 from __future__ import annotations
 
