@@ -182,14 +182,21 @@ def read_summary(folder: str | Path) -> dict:
     return stage_file.read_json(Path(folder) / SUMMARY_NAME, SUMMARY_KIND)[0]
 
 
+def _summary_power(summary_path: str | Path) -> tuple[dict, dict]:
+    """(summary, its power record) of a checked dem_summary.json; ValueError naming the file
+    when it has no power."""
+    path = Path(summary_path)
+    summary = stage_file.read_json(path, SUMMARY_KIND)[0]
+    if summary.get("power") is None:
+        raise ValueError(f"{path} has no power (a DEM run without the shell torque: rerun the DEM)")
+    return summary, summary["power"]
+
+
 def mill_net_power_kw(summary_path: str | Path) -> float | None:
     """The whole mill's net power (kW) of a checked dem_summary.json; None when the summary has
     the power per metre only (the mill has no length_m). ValueError naming the file when it
     has no power at all."""
-    path = Path(summary_path)
-    power = stage_file.read_json(path, SUMMARY_KIND)[0].get("power")
-    if power is None:
-        raise ValueError(f"{path} has no power (a DEM run without the shell torque: rerun the DEM)")
+    power = _summary_power(summary_path)[1]
     return None if power.get("net_power_kw_mill") is None else float(power["net_power_kw_mill"])
 
 
@@ -197,11 +204,8 @@ def charge_power_per_mass_w_kg(summary_path: str | Path) -> float:
     """The charge's net power per mass (W/kg = kW/t) of a checked dem_summary.json: the net power
     per metre of mill over the charge per metre, so it holds for any mill length. ValueError naming
     the file when it has no power."""
-    path = Path(summary_path)
-    summary = stage_file.read_json(path, SUMMARY_KIND)[0]
-    if summary.get("power") is None:
-        raise ValueError(f"{path} has no power (a DEM run without the shell torque: rerun the DEM)")
-    return float(summary["power"]["net_power_kw_per_m"]) / float(summary["charge_mass_t_per_m"])
+    summary, power = _summary_power(summary_path)
+    return float(power["net_power_kw_per_m"]) / float(summary["charge_mass_t_per_m"])
 
 
 def check_run(folder: Path, params: MillParameters, returncode: int, thermo: Thermo,
