@@ -22,16 +22,15 @@ Morrell's line for each preset and Bond's at each preset's median W_io.
 """
 from __future__ import annotations
 
-import argparse
 import os
 import time
 from pathlib import Path
 
 import numpy as np
 
-from benchmarks.common import KINEMATICS_HELP, OUT, ag_file, ag_kinematics
+from benchmarks.common import OUT, ag_file, ag_kinematics
 from benchmarks.studies.crushing_study import append, done_keys
-from benchmarks.studies.ore_hardness import FEED, MIN_BREAKABLE_SIZE_M, SIEVES_MM
+from benchmarks.studies.ore_hardness import FEED, MIN_BREAKABLE_SIZE_M, SIEVES_MM, ore_study_parser
 
 TABLE = OUT / "ore_energy_size.csv"
 ENERGIES_KWH_T = (0.3125, 0.625, 1.25, 2.5, 5.0)
@@ -49,6 +48,7 @@ def one_run(kinematics_path, ore: str, seed: int, energies, power_per_mass: floa
     from hetmill.model.config import MillConfig
     from hetmill.model.engineering import morrell_energy_kwh_t, operating_work_index, p_size_mm, percent_passing
     from hetmill.model.mechanisms.crushing.ore import KWH_PER_T, ORES
+    from hetmill.model.solver import run_mill
 
     kin = KinematicsResult.load(kinematics_path)
     revolutions = [e * KWH_PER_T / power_per_mass * speed_rpm / 60.0 for e in energies]
@@ -56,8 +56,6 @@ def one_run(kinematics_path, ore: str, seed: int, energies, power_per_mass: floa
                         output_revolutions=(0.0, *revolutions), n_tracers=0, frames_per_revolution=1, **FEED,
                         crushing_law={"model": "t10", "ore": ore, "min_breakable_size": MIN_BREAKABLE_SIZE_M,
                                       "power_per_mass": power_per_mass})
-    from hetmill.model.solver import run_mill
-
     cpu = time.process_time()
     result = run_mill(kin, config, progress=False)
     cpu = time.process_time() - cpu
@@ -65,11 +63,11 @@ def one_run(kinematics_path, ore: str, seed: int, energies, power_per_mass: floa
     preset = ORES[ore]
     f80 = p_size_mm(h.output_sizes[0].ravel(), 0.8)
     rows = []
-    for energy, sizes in zip(energies, h.output_sizes[1:]):
+    for energy, revolution, sizes in zip(energies, revolutions, h.output_sizes[1:]):
         cells = sizes.ravel()
         p80 = p_size_mm(cells, 0.8)
         row = {"ore": ore, "seed": seed, "Axb": round(preset.drop_weight_A * preset.drop_weight_b, 2),
-               "energy_kwh_t": energy, "revolutions": energy * KWH_PER_T / power_per_mass * speed_rpm / 60.0,
+               "energy_kwh_t": energy, "revolutions": revolution,
                "f80_mm": f80, "p80_mm": p80, "d50_mm": p_size_mm(cells, 0.5)}
         for sieve, passing in zip(SIEVES_MM, percent_passing(cells, SIEVES_MM)):
             row[f"passing_{sieve:g}mm_pct"] = float(passing)
@@ -134,21 +132,14 @@ def plot(table: Path, path: Path) -> None:
 def main(argv=None):
     import pandas as pd
 
-    from hetmill.model.mechanisms.crushing.ore import ORES
     from liggghts_inputs.runner import charge_power_per_mass_w_kg
 
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--kinematics", help=KINEMATICS_HELP)
-    parser.add_argument("--dem-summary", help="dem_summary.json of the AG mill's DEM (default: results/dem/ag_mill-*/)")
-    parser.add_argument("--ores", nargs="*", default=list(ORES), help="presets to run (default: all)")
+    parser = ore_study_parser(__doc__)
     parser.add_argument("--seeds", nargs="*", type=int, default=[1])
     parser.add_argument("--energies", nargs="*", type=float, default=list(ENERGIES_KWH_T), help="kWh/t, increasing")
     parser.add_argument("--table", type=Path, default=TABLE)
     parser.add_argument("--plot-only", action="store_true")
     args = parser.parse_args(argv)
-    unknown = sorted(set(args.ores) - set(ORES))
-    if unknown:
-        raise SystemExit(f"ore_energy_size: unknown presets {unknown}; known: {sorted(ORES)}")
     if sorted(args.energies) != args.energies or min(args.energies) <= 0:
         raise SystemExit(f"ore_energy_size: --energies must be positive and increasing (got {args.energies})")
     if not args.plot_only:

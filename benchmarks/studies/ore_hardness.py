@@ -173,16 +173,23 @@ def plot(table, path):
     plt.close(fig)
 
 
-def main(argv=None):
+def ore_study_parser(doc: str) -> argparse.ArgumentParser:
+    """The options every ore-preset study takes: --kinematics, --dem-summary, --ores (checked)."""
     from hetmill.model.mechanisms.crushing.ore import ORES
+
+    parser = argparse.ArgumentParser(description=doc.splitlines()[0])
+    parser.add_argument("--kinematics", help=KINEMATICS_HELP)
+    parser.add_argument("--dem-summary", help="dem_summary.json of the AG mill's DEM (default: results/dem/ag_mill-*/)")
+    parser.add_argument("--ores", nargs="*", default=list(ORES), choices=list(ORES), help="presets to run (default: all)")
+    return parser
+
+
+def main(argv=None):
     from hetmill.model.mechanisms.crushing.parameters import STRIKE_ENERGIES
     from liggghts_inputs.runner import charge_power_per_mass_w_kg
 
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--kinematics", help=KINEMATICS_HELP)
-    parser.add_argument("--dem-summary", help="dem_summary.json of the AG mill's DEM (default: results/dem/ag_mill-*/)")
+    parser = ore_study_parser(__doc__)
     parser.add_argument("--seeds", nargs="*", type=int, default=list(SEEDS))
-    parser.add_argument("--ores", nargs="*", default=list(ORES), help="presets to run (default: all)")
     parser.add_argument("--strike-energy", nargs="*", default=["dem_power", "kinematic"], choices=STRIKE_ENERGIES)
     parser.add_argument("--M", type=int, default=10)
     parser.add_argument("--swap-passes", type=int, default=16)
@@ -191,9 +198,6 @@ def main(argv=None):
     parser.add_argument("--plot-only", action="store_true")
     parser.add_argument("--markdown", action="store_true", help="print the summary as docs/crushing.md's table")
     args = parser.parse_args(argv)
-    unknown = sorted(set(args.ores) - set(ORES))
-    if unknown:
-        raise SystemExit(f"ore_hardness: unknown presets {unknown}; known: {sorted(ORES)}")
     if not args.plot_only:
         kinematics = ag_kinematics(args.kinematics)
         power_per_mass = charge_power_per_mass_w_kg(ag_file("dem", "dem_summary.json", args.dem_summary))
