@@ -7,6 +7,7 @@ from scipy import stats
 
 from hetmill.model.mechanisms.crushing import DAMAGE, IMPACT_FACTOR, LAWS, STRENGTH, CrushingParameters, KineticCrushing, make_law
 from hetmill.model.mechanisms.crushing.kernel import damage_increment
+from hetmill.model.mechanisms.segregation import point_size_statistics
 
 P = CrushingParameters(model="quenched")
 
@@ -130,6 +131,29 @@ def test_annealed_law_stops_only_where_cushioned():
         law.crush(sizes, carried, np.full(2, 1.0), 0.05, step)
     assert sizes[0, 0] < 0.1
     assert sizes[1, 0] == 0.1 and np.all(sizes[1, 1:] == 0.0015)
+
+
+def test_a_given_cushion_size_replaces_the_points_sauter_mean():
+    """crush(cushion_size=...): each slot's own Sauter mean given explicitly is the law itself,
+    bit for bit; a size below 1/r_c (r_c = 2) of the smallest cell's embeds every cell (χ = 0:
+    nothing breaks)."""
+    start = feed(40, 32, seed=3)
+    runs = []
+    for given in (None, "own", "fine"):
+        sizes = start.copy()
+        law = make_law({"model": "coordination"}, seed=5)
+        carried = np.zeros((law.n_properties,) + sizes.shape)
+        law.initial_properties(sizes, carried)
+        for step in range(1, 30):
+            if given is None:
+                law.crush(sizes, carried, np.full(40, 1.5), 0.05, step)
+            else:
+                own = point_size_statistics(sizes)[0]
+                law.crush(sizes, carried, np.full(40, 1.5), 0.05, step,
+                          own if given == "own" else np.full(40, 0.01 / 2.5))
+        runs.append(sizes)
+    assert np.array_equal(runs[0], runs[1]) and np.any(runs[0] < start)
+    assert np.array_equal(runs[2], start)
 
 
 def test_annealed_law_draws_the_impact_factor_at_every_impact():

@@ -39,6 +39,10 @@ from hetmill.model.mechanisms.crushing.parameters import CrushingParameters
 from hetmill.model.rng import STREAM_ABRASION, STREAM_CRUSH, STREAM_INIT_PROPERTIES, step_key
 
 
+# crush()'s default cushion_size: none given, every slot's cushion from its own Sauter mean
+_OWN_SAUTER_MEAN = np.zeros(0)
+
+
 class KineticCrushing(Mechanism):
     """One named law (parameters.model) as a mechanism of the time loop."""
 
@@ -100,10 +104,11 @@ class KineticCrushing(Mechanism):
                         self.shape.damage)
 
     def crush(self, sizes: np.ndarray, carried: np.ndarray, fluctuating_speed: np.ndarray, dt: float,
-              step: int) -> int:
+              step: int, cushion_size: np.ndarray = _OWN_SAUTER_MEAN) -> int:
         """One step on every slot; fluctuating_speed (N,) m/s is v' where each slot
         currently sits. Returns the number of breaks (the t10 law's abrasions included; self.abraded
-        holds those of the last step)."""
+        holds those of the last step). cushion_size (N,) m, laws with the point cushion only:
+        the size each slot's cushion takes in place of its own Sauter mean."""
         p, shape = self.p, self.shape
         if self._breaks.shape[0] != sizes.shape[0]:
             self._breaks = np.zeros(sizes.shape[0], dtype=np.int64)
@@ -128,7 +133,7 @@ class KineticCrushing(Mechanism):
             self.abraded = int(self._abrasions.sum())
             return int(self._breaks.sum()) + self.abraded  # an abraded cell is broken too: into a fine
         crush_step(sizes, carried, speed_scale, strike_rate, dt, step_key(self.seed, step, STREAM_CRUSH),
-                   self._constants, shape.quenched_xi, shape.point_cushion, self._breaks)
+                   self._constants, shape.quenched_xi, shape.point_cushion, self._breaks, cushion_size)
         return int(self._breaks.sum())
 
 

@@ -103,7 +103,7 @@ def damage_increment(load_ratio, gamma):
 
 @njit(cache=True, error_model="numpy")
 def _crush_slot(sizes, carried, i, speed_scale, strike_rate, dt, key, constants, quenched_xi, point_cushion,
-                below_one):
+                below_one, cushion_size):
     """One step of the law on slot i (see crush_step); returns its breaks."""
     rho_m, s_min, k, lam = constants[RHO_M], constants[S_MIN], constants[FRAGMENT_SHAPE], constants[FRAGMENT_SCALE]
     sigma_ref, s_ref, w_s, w_v = constants[SIGMA_REF], constants[S_REF], constants[W_S], constants[W_V]
@@ -119,7 +119,8 @@ def _crush_slot(sizes, carried, i, speed_scale, strike_rate, dt, key, constants,
     # strength cannot break at any χ (rounding is monotone, so the test is exact), and
     # neither χ nor the point's Sauter mean is then needed
     uncushioned_load = rho_m * speed2
-    sauter = -1.0  # the point's Sauter mean, computed at the row's first candidate
+    # the point's Sauter mean, computed at the row's first candidate (or the one given)
+    sauter = cushion_size[i] if cushion_size.shape[0] else -1.0
     for z in range(n_cells):
         s = sizes[i, z]
         if s < s_min:
@@ -178,10 +179,12 @@ def _crush_slot(sizes, carried, i, speed_scale, strike_rate, dt, key, constants,
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
-def crush_step(sizes, carried, speed_scale, strike_rate, dt, key, constants, quenched_xi, point_cushion, breaks):
+def crush_step(sizes, carried, speed_scale, strike_rate, dt, key, constants, quenched_xi, point_cushion, breaks,
+               cushion_size):
     """One step of the law on every slot. speed_scale[i] = a_v (v'/1 m/s)^b_v and
     strike_rate[i] = v'/n at the point where slot i sits; constants: law_constants(...).
-    breaks[i] (out): breaks of slot i.
+    breaks[i] (out): breaks of slot i. cushion_size (N,) m, when not empty, replaces each
+    slot's own Sauter mean in the point cushion (a pooled estimate of it, say).
 
     Draws are counter-based (keyed by cell), so skipping one changes no other. With
     quenched ξ and no damage the load test comes first and the strike draw only for a
@@ -195,4 +198,4 @@ def crush_step(sizes, carried, speed_scale, strike_rate, dt, key, constants, que
     for unit in prange(N_CHUNKS):
         for i in range(unit, n_slots, N_CHUNKS):
             breaks[i] = _crush_slot(sizes, carried, i, speed_scale, strike_rate, dt, key, constants, quenched_xi,
-                                    point_cushion, below_one)
+                                    point_cushion, below_one, cushion_size)
