@@ -8,6 +8,7 @@ options. Every study writes into benchmarks/results/ (benchmarks.common.OUT).
 STUDIES = {
     "batch_continuous_limit": "AG mill: batch over the RTD against continuous, size-blind grate (batch_continuous_limit.csv)",
     "coarse_grain_ag_mill": "coarse-graining stage on a DEM run folder, as the rule runs it (coarse_grain_ag_mill.csv)",
+    "continuous_approach": "continuous runs' checkpoints: mean age, sieve changes, hold-up P80 against time in tau (continuous_approach.csv/png)",
     "continuous_ages": "AG mill, 600 t/h: stationary ages? with and without pebble ports, damage law (continuous_ages.csv)",
     "cushion_pooling": "AG mill, crush + mix and crush + seg: the cushion's Sauter mean pooled over time, graph or streamline (cushion_pooling.csv/png)",
     "crushing_study": "crushing laws × mechanisms × seeds on the AG mill, resumable (crushing_study*.csv/png, crushing_cost.csv)",
