@@ -8,9 +8,9 @@ options. Every study writes into benchmarks/results/ (benchmarks.common.OUT).
 STUDIES = {
     "batch_continuous_limit": "AG mill: batch over the RTD against continuous, size-blind grate (batch_continuous_limit.csv)",
     "coarse_grain_ag_mill": "coarse-graining stage on a DEM run folder, as the rule runs it (coarse_grain_ag_mill.csv)",
-    "continuous_approach": "continuous runs' checkpoints: mean age, sieve changes, hold-up P80 against time in tau (continuous_approach.csv/png)",
+    "continuous_approach": "continuous runs' checkpoints: mean age, sieve changes, hold-up P80 against t/tau (continuous_approach.csv/png)",
     "continuous_ages": "AG mill, 600 t/h: stationary ages? with and without pebble ports, damage law (continuous_ages.csv)",
-    "cushion_pooling": "AG mill, crush + mix and crush + seg: the cushion's Sauter mean pooled over time, graph or streamline (cushion_pooling.csv/png)",
+    "cushion_pooling": "AG mill, crush + mix and + seg: the cushion's Sauter mean pooled over steps, graph, streamline (cushion_pooling.*)",
     "crushing_study": "crushing laws × mechanisms × seeds on the AG mill, resumable (crushing_study*.csv/png, crushing_cost.csv)",
     "dem_ratio": "heterarchical run against a DEM of the same mill for 13 revolutions (dem_ratio.csv)",
     "lab_swap_passes": "lab drums: indices against swap passes per advection step (lab_swap_passes.csv/png)",

@@ -38,7 +38,6 @@ from hetmill.model.mechanisms.crushing.ore import TUMBLE_RIM_SPEED_M_S, TUMBLE_S
 from hetmill.model.mechanisms.crushing.parameters import CrushingParameters
 from hetmill.model.rng import STREAM_ABRASION, STREAM_CRUSH, STREAM_INIT_PROPERTIES, step_key
 
-
 # crush()'s default cushion_size: none given, every slot's cushion from its own Sauter mean
 _OWN_SAUTER_MEAN = np.zeros(0)
 
