@@ -5,7 +5,7 @@ after it was interrupted).
 
 A continuous run checks its hold-up at every revolution (% passing each √2 sieve and the mean
 age) and keeps those checks in its checkpoint, with the cells fed and discharged at every step.
-From them, every `--every` revolutions: the time in residence times τ (τ = hold-up cells / cells
+From them, every `--every` revolutions and at the last check: the time in residence times τ (τ = hold-up cells / cells
 fed per step, the run's own), the hold-up's mean age / τ, the largest change of a sieve's passing
 over the last τ and of the mean age over the last τ (/ τ: what the steady criterion tests against
 its tolerances), the hold-up's P80 and its share above the largest sieve below the pebble ports'
@@ -50,7 +50,7 @@ def approach(folder: Path, sieves_mm: np.ndarray, every: int, port_mm: float) ->
     lag = max(1, int(round(tau_steps / steps_per_revolution)))  # checks in one τ
     coarse = sieves_mm[sieves_mm < port_mm].max()
     rows = []
-    for k in range(lag, checks.size, every):
+    for k in sorted(set(range(lag, checks.size, every)) | {checks.size - 1}):  # and the last check
         n = checks[k]
         window = slice(max(1, n - int(tau_steps)), n + 1)
         rows.append({"run": folder.name, "revolution": n / steps_per_revolution, "t_over_tau": n / tau_steps,
@@ -83,7 +83,7 @@ def main(argv=None):
     for run, part in table.groupby("run"):
         axes[0].plot(part.t_over_tau, part.mean_age_over_tau, "o-", ms=3, label=run)
         axes[1].plot(part.t_over_tau, part.holdup_p80_mm, "o-", ms=3, label=run)
-    axes[0].set_ylabel("hold-up mean age / τ (steady: constant, 1 for a well-mixed mill)")
+    axes[0].set_ylabel("hold-up mean age / τ (steady: level)")
     axes[1].set_ylabel("hold-up P80 (mm)")
     for ax in axes:
         ax.set_xlabel("time / τ (residence times)")
