@@ -154,6 +154,12 @@ def test_a_given_cushion_size_replaces_the_points_sauter_mean():
         runs.append(sizes)
     assert np.array_equal(runs[0], runs[1]) and np.any(runs[0] < start)
     assert np.array_equal(runs[2], start)
+    for model in ("quenched", "t10"):  # laws that do not read a point's Sauter mean refuse one
+        law = make_law(law_values(model), seed=5)
+        carried = np.zeros((law.n_properties,) + start.shape)
+        law.initial_properties(start, carried)
+        with pytest.raises(ValueError, match="does not use a given cushion_size"):
+            law.crush(start.copy(), carried, np.full(40, 1.5), 0.05, 1, np.full(40, 0.01))
 
 
 def test_annealed_law_draws_the_impact_factor_at_every_impact():

@@ -109,6 +109,9 @@ class KineticCrushing(Mechanism):
         holds those of the last step). cushion_size (N,) m, laws with the point cushion only:
         the size each slot's cushion takes in place of its own Sauter mean."""
         p, shape = self.p, self.shape
+        if cushion_size.shape[0] and (self.ore or not shape.point_cushion):
+            raise ValueError(f"crushing law {p.model!r}: its kernel does not use a given cushion_size (the size "
+                             "that replaces a point's Sauter mean in the cushion; the coordination and annealed laws' does)")
         if self._breaks.shape[0] != sizes.shape[0]:
             self._breaks = np.zeros(sizes.shape[0], dtype=np.int64)
             self._per_slot = np.zeros((3, sizes.shape[0]))
