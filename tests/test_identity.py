@@ -5,12 +5,21 @@ offsets, the whole history but its wall times; the lab drums' indices, states, s
 colours). tests/data/identity.json holds the digests the code gave before its last
 restructuring; a change of any result, however small, fails here and names the run.
 
-A deliberate change of results rewrites the reference, and says so in its commit:
+The last bits of a float depend on more than the code: the OpenBLAS kernels numpy and scipy
+pick for the CPU (the lab drums' stream function is a sparse solve; the Haswell and SkylakeX
+kernels give different digests for the same code) and the widest SIMD target numpy dispatches
+its ufuncs to. The reference therefore holds one set of digests per such platform, and a
+platform it has none for is skipped with its name and the command that adds it.
+
+A deliberate change of results rewrites the reference, and says so in its commit; --write keeps
+only this platform's digests (the others' would be stale), --add adds this platform's to the others
+(OPENBLAS_CORETYPE=SkylakeX, say, runs another platform's kernels where the CPU has them):
 
     python -m tests.test_identity --write
 """
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import json
 import sys
@@ -18,6 +27,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import scipy.sparse.linalg  # noqa: F401  (loads scipy's OpenBLAS, which platform() names)
+from numpy._core._multiarray_umath import __cpu_features__
 
 from hetmill.kinematics import run_kinematics
 from hetmill.kinematics.drum import DrumParameters, rolling_drum_fields
@@ -45,6 +56,23 @@ LAB_CASES = {
     "lab_segregation": (DrumParameters(0.32, 5.0, 0.4, 30.0, 1.5e-3, 2500.0, grid_cells=80),
                         dict(scene="segregation", M=10, c0_per_s=0.2, revolutions=1.0)),
 }
+
+
+def platform() -> str:
+    """The OpenBLAS kernel of every OpenBLAS loaded and numpy's widest SIMD target on this CPU."""
+    libraries = sorted({line.split()[-1] for line in Path("/proc/self/maps").read_text().splitlines()
+                        if "openblas" in line and ".so" in line})
+    cores = []
+    for path in libraries:
+        library = ctypes.CDLL(path)
+        for name in ("scipy_openblas_get_corename64_", "scipy_openblas_get_corename", "openblas_get_corename"):
+            if hasattr(library, name):
+                corename = getattr(library, name)
+                corename.restype = ctypes.c_char_p
+                cores.append(corename().decode())
+                break
+    widest = [feature for feature, found in __cpu_features__.items() if found][-1]
+    return f"openblas {'/'.join(sorted(set(cores))) or 'none'}, numpy {widest}"
 
 
 def digest(arrays: dict) -> str:
@@ -83,14 +111,21 @@ def all_digests(kin) -> dict:
 
 @pytest.mark.regression
 def test_every_fixed_seed_run_is_bit_identical_to_the_reference(mill_kinematics):
-    reference = json.loads(REFERENCE.read_text())
+    here = platform()
+    references = json.loads(REFERENCE.read_text())
+    if here not in references:
+        pytest.skip(f"no reference digests for this platform ({here}; the reference has {sorted(references)}): "
+                    "python -m tests.test_identity --add adds them")
+    reference = references[here]
     assert set(reference) == set(MILL_CASES) | set(LAB_CASES)
     changed = [name for name, value in all_digests(mill_kinematics).items() if value != reference[name]]
     assert not changed, f"results changed for {changed} (tests/data/identity.json)"
 
 
-if __name__ == "__main__" and "--write" in sys.argv:
+if __name__ == "__main__" and {"--write", "--add"} & set(sys.argv):
     sys.path.insert(0, str(Path(__file__).parent))
     from conftest import synthetic_mill_kinematics
 
-    REFERENCE.write_text(json.dumps(all_digests(synthetic_mill_kinematics()), indent=1) + "\n")
+    references = json.loads(REFERENCE.read_text()) if "--add" in sys.argv else {}
+    references[platform()] = all_digests(synthetic_mill_kinematics())
+    REFERENCE.write_text(json.dumps(references, indent=1, sort_keys=True) + "\n")

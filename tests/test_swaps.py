@@ -2,7 +2,7 @@
 import numba
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from hetmill.common.graph import CellGraph
@@ -55,6 +55,7 @@ def test_every_step_conserves_the_cells_of_each_size(name, lattice):
 @settings(max_examples=25, deadline=None)
 @given(n_points=st.integers(3, 60), M=st.integers(1, 12), seed=st.integers(0, 10**6),
        scheme_name=st.sampled_from(["pair", "paper"]), permute=st.booleans())
+@example(n_points=3, M=1, seed=9414, scheme_name="paper", permute=False)  # no rate anywhere: stable_dt() is inf
 def test_conservation_on_random_graphs_and_states(n_points, M, seed, scheme_name, permute):
     rng = np.random.default_rng(seed)
     graph = voronoi_lattice(n_points, 1.0, 0.5, seed)

@@ -605,8 +605,9 @@ class PaperScheme(SwapScheme):
         face_harmonic, _, _, drift, diffusivity, phi, grad = fields
         bound = self.rate_bounds(fields, b.bound, sizes.size >= PARALLEL_MIN_CELLS)
         clip = self.timestep == "volume_average"
-        if not clip:
-            check_substeps(float(np.max(bound, initial=0.0)) * dt / self.p_max, dt, "paper")
+        fastest = float(np.max(bound, initial=0.0))
+        if not clip and fastest > 0.0:  # no rate anywhere: no sub-steps, even at stable_dt()'s Δt = inf
+            check_substeps(fastest * dt / self.p_max, dt, "paper")
         label_view, use_labels = self._labels(sizes, labels)
         n_points = sizes.shape[0]
         kernel_args = (self._log_lo, self._log_width, phi.shape[1], face_harmonic, drift, diffusivity, phi, grad, bound,
