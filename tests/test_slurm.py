@@ -2,11 +2,11 @@
 
 The fixture starts munged, slurmctld and slurmd (state, logs and the munge key in a
 temporary folder; slurm.conf at /etc/slurm/slurm.conf, the one place srun inside a job
-finds it) and stops them again. The test runs the DEM stage of a cut-down test mill through
-`snakemake --profile profiles/slurm`: LIGGGHTS as an MPI job of two tasks (mpirun -np 2),
-any other job on one CPU, and checks the outputs and that SLURM ran every job. With
-config/ci.yaml present, the CI mill run goes through SLURM as well (serial DEM, fields,
-kinematics, solver) and a local re-run of its solver gives the same d50.
+finds it) and stops them again. The CI mill run of config/ci.yaml, on a cut-down test mill,
+goes through `snakemake --profile profiles/slurm` once for both tests: LIGGGHTS as an MPI job
+of two tasks (mpirun -np 2), the fields, the kinematics and the solver each on the CPUs its
+rule declares. One test checks the outputs and that SLURM ran every job, the other that a
+local re-run of the solver gives the same d50.
 Needs root and `make slurm` (apt-get install slurm-wlm munge); fails, not skips, without them.
 """
 from __future__ import annotations
@@ -188,95 +188,85 @@ def squeue_jobs() -> dict[str, dict]:
     return jobs
 
 
-def test_dem_runs_through_the_slurm_profile_with_mpi(slurm_cluster, tmp_path):
-    assert slurm_cluster["cpus"] >= 2, "the MPI job asks for two tasks"
-    config = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
-    # The test mill cut to 3/4 of a revolution with a longer time step (~6 000 steps, seconds
-    # on an idle machine; two MPI processes on busy cores are many times slower) and loose
-    # settle bands: this test is about the scheduling, test_liggghts_inputs about the DEM.
-    mill = dict(config["mills"]["test_mill"], speed_fraction_of_critical=0.8, runup_revolutions=0.5,
-                sampling_revolutions=0.25, rayleigh_fraction=0.35, settle_ke_tolerance=0.5,
-                settle_com_tolerance=0.2)
-    results = tmp_path / "results"
-    config.update(results_dir=str(results), mills={"slurm_mill": mill}, runs={},
-                  dem={"threads": 2, "targets": ["slurm_mill"]})
-    configfile = tmp_path / "config.yaml"
-    configfile.write_text(yaml.safe_dump(config))
-    folder = results / "dem" / run_folder_name(MillParameters.from_config("slurm_mill", mill))
-    slurm_logs = tmp_path / "slurm_logs"
-    command = [str(SNAKEMAKE), "--profile", str(REPO / "profiles" / "slurm"),
-               # this config alone (no merge with config/config.yaml), up to the DEM jobs
-               "--configfile", str(configfile), "--replace-workflow-config", "--until", "dem_run",
-               # this cluster has no slurmdbd, so no sacct; a short first status query
-               "--slurm-status-command", "squeue", "--slurm-init-seconds-before-status-checks", "2",
-               "--slurm-logdir", str(slurm_logs), "--slurm-keep-successful-logs"]
-    env = dict(os.environ, HETMILL_SLURM_PARTITION=slurm_cluster["partition"])
-    done = subprocess.run(command, cwd=REPO, env=env, capture_output=True, text=True, timeout=900)
-    output = done.stdout + done.stderr
-    assert done.returncode == 0, output
-
-    summary = json.loads((folder / "dem_summary.json").read_text())
-    assert summary["threads"] == 2 and summary["settled_before_sampling"]
-    # LIGGGHTS itself ran as two MPI processes
-    assert re.search(r"(2 by 1|1 by 2) by 1 MPI processor grid", (folder / LOG_NAME).read_text())
-
-    # Every job went through SLURM: the ids snakemake reports are jobs the controller ran, on
-    # the partition the profile took from HETMILL_SLURM_PARTITION (this cluster has no default one).
-    submitted = {rule: (job_id, Path(log)) for job_id, log, rule in
-                 re.findall(r"submitted with SLURM jobid (\d+) \(log: (\S*/rule_(\w+)/\S*\.log)\)", output)}
-    assert "dem_run" in submitted, output
-    jobs = squeue_jobs()
-    for rule, (job_id, log) in submitted.items():
-        job = jobs[job_id]
-        assert job["state"] == "COMPLETED" and rule in job["comment"]
-        assert job["partition"] == slurm_cluster["partition"]
-        # one CPU per job, but the DEM run: --ntasks=2 --cpus-per-task=1
-        assert job["cpus"] == (2 if rule == "dem_run" else 1)
-        # the job's own log, written by snakemake inside the allocation
-        assert log.is_relative_to(slurm_logs) and f"localrule {rule}:" in log.read_text()
-    details = subprocess.run(["scontrol", "show", "job", submitted["dem_run"][0]], capture_output=True,
-                             text=True, check=True).stdout
-    assert "NumTasks=2" in details and "NumNodes=1" in details
-
-
 CI_CONFIG = REPO / "config" / "ci.yaml"
 
 
-@pytest.mark.skipif(not CI_CONFIG.exists(), reason="needs config/ci.yaml (the pipeline's CI scenes)")
-def test_ci_run_through_slurm_gives_the_local_d50(slurm_cluster, tmp_path):
-    """The CI mill run and all it needs on SLURM; the same mill run again locally, on the same
-    DEM, fields and kinematics, with the same seed, gives the same final d50.
-    config/ci.yaml is merged into config/config.yaml here, not --replace-workflow-config:
-    Snakemake 9.13 does not pass that flag on to the jobs, which would then see another config."""
+@pytest.fixture(scope="module")
+def slurm_chain(slurm_cluster, tmp_path_factory):
+    """The CI mill run of config/ci.yaml and all it needs (DEM, fields, kinematics, solver), on
+    SLURM through the profile, once for the module's tests, on a cut-down test mill whose DEM is
+    an MPI job of two tasks. config/ci.yaml is merged into config/config.yaml here, not
+    --replace-workflow-config: Snakemake 9.13 does not pass that flag on to the jobs, which would
+    then see another config."""
+    assert slurm_cluster["cpus"] >= 2, "the MPI job asks for two tasks"
+    tmp_path = tmp_path_factory.mktemp("slurm_chain")
     config = yaml.safe_load(CI_CONFIG.read_text())
-    config["results_dir"] = str(tmp_path / "results")
+    # The test mill cut to 3/4 of a revolution with a longer time step (~6 000 steps, seconds
+    # on an idle machine; two MPI processes on busy cores are many times slower) and loose
+    # settle bands: these tests are about the scheduling, test_liggghts_inputs about the DEM.
+    mill = dict(config["mills"]["test_mill"], speed_fraction_of_critical=0.8, runup_revolutions=0.5,
+                sampling_revolutions=0.25, rayleigh_fraction=0.35, settle_ke_tolerance=0.5,
+                settle_com_tolerance=0.2)
+    run = next(iter(config["runs"]))
+    results = tmp_path / "results"
+    config.update(results_dir=str(results), mills={"slurm_mill": mill},
+                  runs={run: dict(config["runs"][run], source="slurm_mill")},
+                  dem={"threads": 2, "targets": ["slurm_mill"]})
     configfile = tmp_path / "ci.yaml"
     configfile.write_text(yaml.safe_dump(config))
-    run = next(iter(config["runs"]))
     dry = subprocess.run([str(SNAKEMAKE), "-n", "--configfile", str(configfile)], cwd=REPO,
                          capture_output=True, text=True, timeout=300)
     assert dry.returncode == 0, dry.stdout + dry.stderr
     (summary_file,) = {Path(path) for path in re.findall(rf"(\S*/mill/{run}-[0-9a-f]{{8}}/summary\.json)", dry.stdout)}
     target = ["--configfile", str(configfile), "--", str(summary_file)]
+    slurm_logs = tmp_path / "slurm_logs"
     env = dict(os.environ, HETMILL_SLURM_PARTITION=slurm_cluster["partition"])
     on_slurm = subprocess.run([str(SNAKEMAKE), "--profile", str(REPO / "profiles" / "slurm"),
+                               # this cluster has no slurmdbd, so no sacct; a short first status query
                                "--slurm-status-command", "squeue", "--slurm-init-seconds-before-status-checks", "2",
-                               "--slurm-logdir", str(tmp_path / "slurm_logs"), *target],
+                               "--slurm-logdir", str(slurm_logs), "--slurm-keep-successful-logs", *target],
                               cwd=REPO, env=env, capture_output=True, text=True, timeout=900)
     output = on_slurm.stdout + on_slurm.stderr
     assert on_slurm.returncode == 0, output[-4000:]
-    submitted = {rule: job_id for job_id, rule in
-                 re.findall(r"submitted with SLURM jobid (\d+) \(log: \S*/rule_(\w+)/", output)}
-    assert {"dem_run", "mill_run"} <= set(submitted), output[-4000:]
-    jobs = squeue_jobs()
-    assert all(jobs[job_id]["state"] == "COMPLETED" for job_id in submitted.values())
-    slurm_summary = json.loads(summary_file.read_text())
+    return {"output": output, "target": target, "summary_file": summary_file, "slurm_logs": slurm_logs,
+            "dem_folder": results / "dem" / run_folder_name(MillParameters.from_config("slurm_mill", mill)),
+            "slurm_summary": json.loads(summary_file.read_text())}
 
-    local = subprocess.run([str(SNAKEMAKE), "--cores", "2", "--forcerun", "mill_run", *target],
+
+def test_every_job_of_the_chain_runs_on_slurm_and_the_dem_as_two_mpi_tasks(slurm_cluster, slurm_chain):
+    summary = json.loads((slurm_chain["dem_folder"] / "dem_summary.json").read_text())
+    assert summary["threads"] == 2 and summary["settled_before_sampling"]
+    # LIGGGHTS itself ran as two MPI processes
+    assert re.search(r"(2 by 1|1 by 2) by 1 MPI processor grid", (slurm_chain["dem_folder"] / LOG_NAME).read_text())
+
+    # Every job went through SLURM: the ids snakemake reports are jobs the controller ran, on
+    # the partition the profile took from HETMILL_SLURM_PARTITION (this cluster has no default one).
+    output = slurm_chain["output"]
+    submitted = {rule: (job_id, Path(log)) for job_id, log, rule in
+                 re.findall(r"submitted with SLURM jobid (\d+) \(log: (\S*/rule_(\w+)/\S*\.log)\)", output)}
+    # the threads each rule declares (the DEM's as MPI tasks, the rest as CPUs of one task)
+    cpus = {"dem_run": 2, "coarse_grain": 2, "kinematics_fields": 1, "mill_run": 1}
+    assert set(submitted) == set(cpus), output[-4000:]
+    jobs = squeue_jobs()
+    for rule, (job_id, log) in submitted.items():
+        job = jobs[job_id]
+        assert job["state"] == "COMPLETED" and rule in job["comment"]
+        assert job["partition"] == slurm_cluster["partition"]
+        assert job["cpus"] == cpus[rule], rule
+        # the job's own log, written by snakemake inside the allocation
+        assert log.is_relative_to(slurm_chain["slurm_logs"]) and f"localrule {rule}:" in log.read_text()
+    details = subprocess.run(["scontrol", "show", "job", submitted["dem_run"][0]], capture_output=True,
+                             text=True, check=True).stdout
+    assert "NumTasks=2" in details and "NumNodes=1" in details
+
+
+def test_the_slurm_mill_run_again_locally_gives_the_same_d50(slurm_chain):
+    """The same solver run locally, on the same DEM, fields and kinematics, with the same seed."""
+    local = subprocess.run([str(SNAKEMAKE), "--cores", "2", "--forcerun", "mill_run", *slurm_chain["target"]],
                            cwd=REPO, capture_output=True, text=True, timeout=900)
     output = local.stdout + local.stderr
     assert local.returncode == 0, output[-4000:]
     assert re.findall(r"^(?:local)?rule (\w+):", output, flags=re.M) == ["mill_run"]  # nothing upstream re-ran
-    local_summary = json.loads(summary_file.read_text())
-    assert local_summary["d50_mm"] == slurm_summary["d50_mm"] > 0
-    assert local_summary["product_d50_mm"] == slurm_summary["product_d50_mm"]
+    local_summary = json.loads(slurm_chain["summary_file"].read_text())
+    assert local_summary["d50_mm"] == slurm_chain["slurm_summary"]["d50_mm"] > 0
+    assert local_summary["product_d50_mm"] == slurm_chain["slurm_summary"]["product_d50_mm"]
