@@ -92,6 +92,14 @@ def built_once(tmp_path_factory, name: str, build):
     return shared / "folder"
 
 
+def short_test_mill(mill: dict) -> dict:
+    """A test mill's parameters cut to 3/4 of a revolution with a longer time step (~6 000 steps,
+    seconds on an idle machine; two MPI processes on busy cores are many times slower) and loose
+    settle bands: for the tests of scheduling and recovery (test_liggghts_inputs tests the DEM)."""
+    return dict(mill, speed_fraction_of_critical=0.8, runup_revolutions=0.5, sampling_revolutions=0.25,
+                rayleigh_fraction=0.35, settle_ke_tolerance=0.5, settle_com_tolerance=0.2)
+
+
 @pytest.fixture(scope="session")
 def test_mill_dem(tmp_path_factory):
     """The test mill of config/config.yaml through LIGGGHTS, serial (run-up, then half a

@@ -21,7 +21,7 @@ import yaml
 from hetmill.common.fields import save_fields
 from hetmill.common.stage_file import TEMPORARY
 from hetmill.kinematics.drum import rigid_rotation_fields
-from tests.conftest import synthetic_mill_kinematics
+from tests.conftest import short_test_mill, synthetic_mill_kinematics
 from tests.test_bad_input import no_traceback
 from tests.test_fields_rule import fake_dem_run
 
@@ -85,7 +85,9 @@ def same_bytes(a: Path, b: Path, names):
 def mill_whole(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("mill")
     kin = synthetic_mill_kinematics().save(tmp / "kinematics.npz", "synthetic")
-    params = {"M": 64, "revolutions": 12.0, "output_revolutions": [0, 6, 12], "n_tracers": 6, "frames_per_revolution": 1}
+    # small, but its loop outlasts the first checkpoint (at the first whole revolution) by far more
+    # than the 20 ms the kill waits between looks
+    params = {"M": 16, "revolutions": 6.0, "output_revolutions": [0, 3, 6], "n_tracers": 6, "frames_per_revolution": 1}
     (tmp / "params.json").write_text(json.dumps({"mill": params}))
     command = [sys.executable, "-m", "hetmill", "mill", "--params", str(tmp / "params.json"), "--kinematics", str(kin),
                "--quiet", "--no-animation", "--out"]
@@ -146,7 +148,7 @@ def test_dem_stopped_by_each_signal_reruns_to_the_same_dump_and_summary(tmp_path
     """One DEM folder stopped three times, at three moments: SIGINT as soon as the run holds
     its folder, SIGTERM once LIGGGHTS reports its first steps, SIGKILL while it writes the
     dump; the fourth start finishes it (one killed run's cost more than an uninterrupted one)."""
-    mill = yaml.safe_load((REPO / "config" / "ci.yaml").read_text())["mills"]["test_mill"]
+    mill = short_test_mill(yaml.safe_load((REPO / "config" / "ci.yaml").read_text())["mills"]["test_mill"])
     (tmp_path / "params.json").write_text(json.dumps({"mill": {**mill, "name": "test_mill"}}))
 
     def dem(folder: Path) -> list:

@@ -26,6 +26,7 @@ import yaml
 
 from liggghts_inputs.parameters import MillParameters
 from liggghts_inputs.prepare import LOG_NAME, run_folder_name
+from tests.conftest import short_test_mill
 
 REPO = Path(__file__).resolve().parents[1]
 SNAKEMAKE = Path(sys.executable).with_name("snakemake")
@@ -201,12 +202,7 @@ def slurm_chain(slurm_cluster, tmp_path_factory):
     assert slurm_cluster["cpus"] >= 2, "the MPI job asks for two tasks"
     tmp_path = tmp_path_factory.mktemp("slurm_chain")
     config = yaml.safe_load(CI_CONFIG.read_text())
-    # The test mill cut to 3/4 of a revolution with a longer time step (~6 000 steps, seconds
-    # on an idle machine; two MPI processes on busy cores are many times slower) and loose
-    # settle bands: these tests are about the scheduling, test_liggghts_inputs about the DEM.
-    mill = dict(config["mills"]["test_mill"], speed_fraction_of_critical=0.8, runup_revolutions=0.5,
-                sampling_revolutions=0.25, rayleigh_fraction=0.35, settle_ke_tolerance=0.5,
-                settle_com_tolerance=0.2)
+    mill = short_test_mill(config["mills"]["test_mill"])
     run = next(iter(config["runs"]))
     results = tmp_path / "results"
     config.update(results_dir=str(results), mills={"slurm_mill": mill},
