@@ -135,6 +135,17 @@ def holdup_mean_age_steps(state, age_row: int, tracer_row: int) -> float:
     return float(state.step - fed_at.mean()) if fed_at.size else 0.0
 
 
+def sieve_change(holdup_passing: np.ndarray, at: int, lag: int) -> float:
+    """Largest change of the hold-up's passing fraction on any sieve over the `lag` checks up to
+    check `at` (rows of holdup_passing: checks; columns: sieves)."""
+    return float(np.abs(holdup_passing[at] - holdup_passing[at - lag]).max())
+
+
+def age_change(holdup_age_steps: np.ndarray, at: int, lag: int, residence_steps: float) -> float:
+    """Change of the hold-up's mean age over the `lag` checks up to check `at`, in mean residence times."""
+    return float(abs(holdup_age_steps[at] - holdup_age_steps[at - lag]) / residence_steps)
+
+
 class ContinuousOperation:
     """Discharge, feed, steady-state check and product window of one continuous run.
     Called by the run loop after every step; its arrays ride in the checkpoint."""
@@ -247,14 +258,12 @@ class ContinuousOperation:
                 and self.holdup_age_change(self.lag_checks, at) <= age_tolerance)
 
     def holdup_change(self, lag: int, at: int = -1) -> float:
-        """Largest change of the hold-up's passing fraction on any sieve over the `lag` checks up to check `at`."""
-        at = at % len(self.check_steps)
-        return float(np.abs(self.holdup_passing[at] - self.holdup_passing[at - lag]).max())
+        """sieve_change of this run's checks (at -1: the last)."""
+        return sieve_change(self.holdup_passing, at % len(self.check_steps), lag)
 
     def holdup_age_change(self, lag: int, at: int = -1) -> float:
-        """Change of the hold-up's mean age over the `lag` checks up to check `at`, in mean residence times."""
-        at = at % len(self.check_steps)
-        return float(abs(self.holdup_age_steps[at] - self.holdup_age_steps[at - lag]) / self.residence_steps)
+        """age_change of this run's checks (at -1: the last)."""
+        return age_change(self.holdup_age_steps, at % len(self.check_steps), lag, self.residence_steps)
 
     # ---- checkpoint -----------------------------------------------------------------------
     _SAVED = ("fed", "discharged", "pebbles", "check_steps", "holdup_passing", "holdup_age_steps", "product_sizes",
