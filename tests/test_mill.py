@@ -8,12 +8,13 @@ import pytest
 import yaml
 
 from hetmill.cli import main
+from hetmill.common import stage_file
 from hetmill.common.graph import CellGraph
 from hetmill.model.config import MillConfig, resolve_run
 from hetmill.model.mechanisms.swaps import PairScheme, SwapInputs
 from hetmill.model.screening import cdf, d50, pass_probability
 from hetmill.model.solver import MillSolver, run_mill
-from hetmill.model.state import MillState
+from hetmill.model.state import CHECKPOINT_KIND, MillState
 
 FAST = dict(M=16, output_revolutions=(0, 1, 3), revolutions=3, frames_per_revolution=2)
 
@@ -110,6 +111,32 @@ def test_checkpoint_resume_gives_the_uninterrupted_result(mill_kinematics, tmp_p
     assert np.array_equal(resumed.history.tracer_point, whole.history.tracer_point)
     with pytest.raises(ValueError, match="another run"):
         run_mill(mill_kinematics, MillConfig(seed=4, **FAST), checkpoint=cut, progress=False)
+
+
+def test_a_checkpoint_keeps_the_rows_recorded_so_far_and_one_with_every_row_resumes_alike(mill_kinematics, tmp_path):
+    """A checkpoint holds the history up to its step only (a long continuous run's arrays are
+    sized for its whole length); a checkpoint holding every row, as they once did, resumes too."""
+    config = MillConfig(seed=3, **FAST)
+    whole = run_mill(mill_kinematics, config, progress=False)
+    cut = tmp_path / "cut.npz"
+    run_mill(mill_kinematics, config, checkpoint=cut, stop_after_step=60, progress=False)
+    arrays, record = stage_file.read_npz(cut, CHECKPOINT_KIND)
+    step = int(arrays["step"])
+    assert arrays["history_breaks"].shape[0] == step + 1 < whole.history.breaks.shape[0]
+    assert arrays["history_frame_d50"].shape[0] == np.count_nonzero(whole.history.frame_steps <= step) < \
+        whole.history.frame_d50.shape[0]
+    assert arrays["history_output_sizes"].shape[0] == np.count_nonzero(whole.history.output_steps <= step)
+    for name, value in whole.history.__dict__.items():  # every row (resuming reads those up to the step)
+        saved = arrays[f"history_{name}"]
+        arrays[f"history_{name}"] = np.concatenate([saved, np.zeros_like(value[saved.shape[0]:])])
+    every_row = stage_file.write_npz(tmp_path / "every_row.npz", arrays, CHECKPOINT_KIND, record["inputs_hash"],
+                                     compressed=False)
+    for checkpoint in (cut, every_row):
+        resumed = run_mill(mill_kinematics, config, checkpoint=checkpoint, progress=False)
+        assert np.array_equal(resumed.state.sizes, whole.state.sizes)
+        for name, value in whole.history.__dict__.items():
+            if name != "wall_s":
+                assert np.array_equal(getattr(resumed.history, name), value), name
 
 
 def test_exact_substeps_are_the_limit_of_many_substeps():

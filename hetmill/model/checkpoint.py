@@ -10,10 +10,10 @@ from hetmill.model.history import MillHistory
 from hetmill.model.state import MillState
 
 
-def checkpoint_arrays(config, history: MillHistory, operation) -> dict:
-    """What rides in the checkpoint beside the state: the config's hash, the history and, in
-    continuous operation, its record."""
-    return {"config_hash": np.array(config.hash()), **history.arrays(), **(operation.arrays() if operation else {})}
+def checkpoint_arrays(config, history: MillHistory, operation, step: int) -> dict:
+    """What rides in the checkpoint beside the state at `step`: the config's hash, the history
+    recorded so far and, in continuous operation, its record."""
+    return {"config_hash": np.array(config.hash()), **history.arrays(step), **(operation.arrays() if operation else {})}
 
 
 def resumed_history(solver, state: MillState, extra: dict, checkpoint: Path) -> MillHistory:
@@ -32,15 +32,9 @@ def resumed_history(solver, state: MillState, extra: dict, checkpoint: Path) -> 
     if np.any(ids < -1) or not np.array_equal(tracers, np.arange(solver.config.n_tracers)):
         raise ValueError(f"checkpoint {checkpoint}: tracer ids are not 0 to {solver.config.n_tracers - 1}, once each")
     try:
-        history = MillHistory.from_arrays(extra)
+        saved = MillHistory.from_arrays(extra)
     except TypeError:
         raise ValueError(f"checkpoint {checkpoint} was written by another version of the solver; delete it") from None
-    expected = solver.new_history(state)
-    for name, value in expected.__dict__.items():
-        got = getattr(history, name)
-        if got.shape != value.shape or got.dtype != value.dtype:
-            raise ValueError(f"checkpoint {checkpoint}: history {name!r} has shape {got.shape}, this run's {value.shape}")
-    if not (np.array_equal(history.output_steps, expected.output_steps)
-            and np.array_equal(history.frame_steps, expected.frame_steps)):
-        raise ValueError(f"checkpoint {checkpoint}: its output steps are not this run's")
+    history = solver.new_history(state)
+    history.resume_from(saved, state.step, f"checkpoint {checkpoint}")
     return history

@@ -2,7 +2,7 @@
 tracer cells, followed from step to step (all by point, not slot; kept in the checkpoint)."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 from numba import njit
@@ -43,12 +43,42 @@ class MillHistory:
                      "clipped_fraction", "wall_s"):
             setattr(self, name, getattr(self, name)[:n + 1])
 
-    def arrays(self) -> dict:
-        return {f"history_{k}": v for k, v in self.__dict__.items()}
+    # the record's arrays by what their rows are: one a snapshot, one a frame, one a step
+    SNAPSHOT_ROWS = ("output_sizes",)
+    FRAME_ROWS = ("frame_d50", "frame_mill_d50")
+    STEPS = ("output_steps", "frame_steps")  # kept whole: they say which rows the run will have
+
+    def recorded_rows(self, name: str, step: int) -> int:
+        """Rows of array `name` recorded up to `step`: snapshots or frames at steps <= step, or steps 0..step."""
+        if name in self.SNAPSHOT_ROWS:
+            return int(np.count_nonzero(self.output_steps <= step))
+        if name in self.FRAME_ROWS:
+            return int(np.count_nonzero(self.frame_steps <= step))
+        return step + 1
+
+    def arrays(self, step: int | None = None) -> dict:
+        """Every array by name; with `step`, only the rows recorded up to it (what a checkpoint keeps:
+        the arrays are sized for the whole run, which for a long continuous run is most of its size)."""
+        return {f"history_{f.name}": getattr(self, f.name) if step is None or f.name in self.STEPS
+                else getattr(self, f.name)[:self.recorded_rows(f.name, step)] for f in fields(self)}
 
     @classmethod
     def from_arrays(cls, arrays: dict) -> "MillHistory":
         return cls(**{k[8:]: v for k, v in arrays.items() if k.startswith("history_")})
+
+    def resume_from(self, saved: "MillHistory", step: int, source: str) -> None:
+        """Take the rows `saved` recorded up to `step` (a checkpoint's history: those rows only, or
+        every row as older checkpoints kept them); ValueError naming `source` when an array's shape,
+        dtype or the steps of the snapshots and frames are not this run's."""
+        for f in fields(self):
+            mine, got = getattr(self, f.name), getattr(saved, f.name)
+            rows = mine.shape[0] if f.name in self.STEPS else self.recorded_rows(f.name, step)
+            if got.dtype != mine.dtype or got.shape[1:] != mine.shape[1:] or got.shape[0] not in (rows, mine.shape[0]):
+                raise ValueError(f"{source}: history {f.name!r} has shape {got.shape}, this run's {(rows, *mine.shape[1:])} "
+                                 f"at step {step}")
+            mine[:rows] = got[:rows]
+        if not (np.array_equal(saved.output_steps, self.output_steps) and np.array_equal(saved.frame_steps, self.frame_steps)):
+            raise ValueError(f"{source}: its output steps are not this run's")
 
 
 @njit(cache=True)

@@ -242,7 +242,7 @@ def run_mill(kin: KinematicsResult, config: MillConfig, checkpoint: Path | None 
             due = whole and (save_s is None or time.perf_counter() - saved_at >= CHECKPOINT_COST_RATIO * save_s)
             if checkpoint is not None and (due or done or state.step == solver.n_steps):
                 began = time.perf_counter()
-                state.save(checkpoint, inputs_hash, checkpoint_arrays(config, history, operation))
+                state.save(checkpoint, inputs_hash, checkpoint_arrays(config, history, operation, state.step))
                 saved_at = time.perf_counter()
                 save_s = saved_at - began
     if operation is None:
