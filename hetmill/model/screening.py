@@ -57,9 +57,9 @@ def d50(sizes, weights=None) -> float:
 def cdf(sizes, grid, weights=None) -> np.ndarray:
     """Mass fraction finer than every size of `grid`."""
     s = np.ravel(sizes)
-    if s.size == 0:
-        return np.full(np.shape(grid), np.nan)
     w = np.ones_like(s) if weights is None else np.ravel(weights)
+    if s.size == 0 or not np.any(w > 0.0):  # no cells, or no mass (a product nothing passed): no distribution
+        return np.full(np.shape(grid), np.nan)
     order = np.argsort(s, kind="stable")
     cumulative = np.concatenate([[0.0], np.cumsum(w[order])])
     return cumulative[np.searchsorted(s[order], grid, side="right")] / cumulative[-1]
