@@ -57,8 +57,9 @@ def approach(folder: Path, sieves_mm: np.ndarray, every: int, port_mm: float) ->
         rows.append({"run": folder.name, "revolution": n / steps_per_revolution, "t_over_tau": n / tau_steps,
                      "tau_revolutions": tau_steps / steps_per_revolution,
                      "mean_age_over_tau": age_steps[k] / tau_steps,
-                     "largest_sieve_change_over_tau": sieve_change(passing, k, lag),
-                     "mean_age_change_over_tau": age_change(age_steps, k, lag, tau_steps),
+                     # none before one τ of checks (the run's last check may come earlier)
+                     "largest_sieve_change_over_tau": sieve_change(passing, k, lag) if k >= lag else np.nan,
+                     "mean_age_change_over_tau": age_change(age_steps, k, lag, tau_steps) if k >= lag else np.nan,
                      "holdup_p80_mm": passing_size_mm(passing[k], sieves_mm, 0.8),
                      f"holdup_above_{coarse:.4g}_mm": 1.0 - float(passing[k][np.argmin(np.abs(sieves_mm - coarse))]),
                      "pebble_share_of_discharge": pebbles[window].sum() / max(1, discharged[window].sum())})
