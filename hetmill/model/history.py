@@ -39,14 +39,18 @@ class MillHistory:
         self.frame_steps = np.append(self.frame_steps[frame], n)
         self.frame_d50 = np.concatenate([self.frame_d50[frame], state.at_points(row_medians(state.sizes))[None]])
         self.frame_mill_d50 = np.append(self.frame_mill_d50[frame], d50(state.sizes))
-        for name in ("tracer_point", "breaks", "swaps", "max_substeps", "mean_substeps", "cell_substeps",
-                     "clipped_fraction", "wall_s"):
+        for name in self.per_step_names():
             setattr(self, name, getattr(self, name)[:n + 1])
 
     # the record's arrays by what their rows are: one a snapshot, one a frame, one a step
     SNAPSHOT_ROWS = ("output_sizes",)
     FRAME_ROWS = ("frame_d50", "frame_mill_d50")
     STEPS = ("output_steps", "frame_steps")  # kept whole: they say which rows the run will have
+
+    @classmethod
+    def per_step_names(cls) -> list[str]:
+        """The arrays with one row per step, 0 to n_steps: every one that is neither a snapshot, a frame nor the steps."""
+        return [f.name for f in fields(cls) if f.name not in cls.SNAPSHOT_ROWS + cls.FRAME_ROWS + cls.STEPS]
 
     def recorded_rows(self, name: str, step: int) -> int:
         """Rows of array `name` recorded up to `step`: snapshots or frames at steps <= step, or steps 0..step."""
@@ -70,15 +74,15 @@ class MillHistory:
         """Take the rows `saved` recorded up to `step` (a checkpoint's history: those rows only, or
         every row as older checkpoints kept them); ValueError naming `source` when an array's shape,
         dtype or the steps of the snapshots and frames are not this run's."""
-        for f in fields(self):
-            mine, got = getattr(self, f.name), getattr(saved, f.name)
-            rows = mine.shape[0] if f.name in self.STEPS else self.recorded_rows(f.name, step)
+        if not all(np.array_equal(getattr(saved, name), getattr(self, name)) for name in self.STEPS):
+            raise ValueError(f"{source}: its output steps are not this run's")
+        for name in self.SNAPSHOT_ROWS + self.FRAME_ROWS + tuple(self.per_step_names()):
+            mine, got = getattr(self, name), getattr(saved, name)
+            rows = self.recorded_rows(name, step)
             if got.dtype != mine.dtype or got.shape[1:] != mine.shape[1:] or got.shape[0] not in (rows, mine.shape[0]):
-                raise ValueError(f"{source}: history {f.name!r} has shape {got.shape}, this run's {(rows, *mine.shape[1:])} "
+                raise ValueError(f"{source}: history {name!r} has shape {got.shape}, this run's {(rows, *mine.shape[1:])} "
                                  f"at step {step}")
             mine[:rows] = got[:rows]
-        if not (np.array_equal(saved.output_steps, self.output_steps) and np.array_equal(saved.frame_steps, self.frame_steps)):
-            raise ValueError(f"{source}: its output steps are not this run's")
 
 
 @njit(cache=True)
